@@ -1,0 +1,36 @@
+# `make run`  — set up a fresh machine (venv, CPU torch, ecode) and run the default search
+#               (CartPole, ECoDe, paper budget). Pass Hydra overrides with ARGS="env=acrobot seed=1".
+# `make test` — set up the same environment and run the test suite.
+PYTHON ?= python3
+VENV ?= .venv
+# torch first, pinned: a plain `torch` requirement would pull a multi-GB CUDA build.
+TORCH_SPEC ?= torch==2.13.0
+ARGS ?=
+PYTEST_ARGS ?=
+
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.ecode-installed
+
+.PHONY: install run test benchmark clean
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+$(STAMP): $(PY) pyproject.toml
+	$(PY) -m pip install -q "$(TORCH_SPEC)"
+	$(PY) -m pip install -q -e ".[dev]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+run: $(STAMP)
+	$(PY) -m ecode.train $(ARGS)
+
+test: $(STAMP)
+	$(PY) -m pytest -q $(PYTEST_ARGS)
+
+benchmark: $(STAMP)
+	$(PY) benchmarks/classic_control.py
+
+clean:
+	rm -rf $(VENV) runs multirun outputs .pytest_cache

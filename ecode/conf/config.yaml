@@ -1,0 +1,24 @@
+# ecode run configuration. Override any key on the command line, e.g.
+#   python -m ecode.train env=acrobot scheduler=hyperband seed=3 budget.total_steps=500_000
+defaults:
+  - env: cartpole
+  - scheduler: ecode
+  - ppo: default
+  - _self_
+
+seed: 0
+budget:
+  total_steps: ${env.budget_steps}   # env steps for the whole search (paper: 2_130_000)
+final_eval_episodes: 10               # deterministic episodes of the best design for summary.json
+torch_threads: 1                      # small MLPs on few cores train fastest on one thread
+progress: true                        # tqdm bar (env steps, trials)
+logger: csv                           # TorchRL logger for per-trial metrics: csv | tensorboard | wandb | ""
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: runs/${env.name}/${scheduler.name}/seed${seed}_${now:%Y%m%d-%H%M%S}
+  sweep:
+    dir: multirun/${now:%Y%m%d-%H%M%S}
+    subdir: ${env.name}_${scheduler.name}_seed${seed}

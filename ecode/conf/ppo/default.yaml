@@ -1,0 +1,17 @@
+# PPO settings of the UPN trainer (ecode.upn.PPOConfig).
+num_envs: 128             # most env copies of the trial's design
+frames_per_batch: 4096    # PPO batch target; each batch holds [frames_per_batch, 2*frames_per_batch)
+min_steps_per_env: null     # fewer envs for short trials so episodes finish (null = the env's episode limit)
+epochs: 4
+minibatch_size: 1024
+lr: 1.0e-3
+gamma: 0.99
+lmbda: 0.95
+clip_epsilon: 0.2
+entropy_coeff: 0.0
+critic_coeff: 0.5
+max_grad_norm: 0.5
+hidden_sizes: [64, 64, 64]
+score: train              # train: mean of the trial's last score_episodes episodes | eval: deterministic episodes (counted in the budget)
+score_episodes: 10
+eval_episodes: 10

@@ -1,0 +1,142 @@
+"""Name -> (env factory, design space) registry and the :func:`make_env` entry point."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+from torchrl.envs import EnvBase, TransformedEnv
+
+from ecode.envs._batched import check_num_envs
+from ecode.envs.acrobot import AcrobotEnv
+from ecode.envs.cartpole import CartPoleEnv
+from ecode.envs.conditioning import DesignConditioning
+from ecode.envs.design_space import DesignSpace
+
+__all__ = ["EnvEntry", "env_names", "get_design_space", "make_env", "register_env"]
+
+
+class EnvEntry(NamedTuple):
+    """A registered env.
+
+    ``factory(num_envs=..., design=..., seed=..., device=..., **env_kwargs)``
+    must return an :class:`~torchrl.envs.EnvBase` with batch size
+    ``[num_envs]`` whose physics use ``design`` (own units, ``[dim]`` or
+    ``[num_envs, dim]``, ``None`` for the default) and, ideally, a
+    ``set_design(theta, env_ids=None)`` method. An env class with that
+    constructor (like :class:`~ecode.envs.CartPoleEnv`) is such a factory.
+    """
+
+    factory: Callable[..., EnvBase]
+    design_space: DesignSpace
+
+
+#: Every env name known to :func:`make_env`. Add entries with :func:`register_env`.
+ENVS: dict[str, EnvEntry] = {
+    "acrobot": EnvEntry(AcrobotEnv, AcrobotEnv.design_space),
+    "cartpole": EnvEntry(CartPoleEnv, CartPoleEnv.design_space),
+}
+
+
+def register_env(
+    name: str,
+    factory: Callable[..., EnvBase],
+    design_space: DesignSpace,
+    *,
+    overwrite: bool = False,
+) -> None:
+    """Adds an env to the registry (see :class:`EnvEntry` for the factory contract).
+
+    Args:
+        name (str): the name passed to :func:`make_env`.
+        factory (callable): builds the base env.
+        design_space (DesignSpace): its design space.
+
+    Keyword Args:
+        overwrite (bool): allow replacing an existing entry. Defaults to ``False``.
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"env name {name!r} is invalid: must be a non-empty string")
+    if name in ENVS and not overwrite:
+        raise ValueError(f"env {name!r} is already registered: pass overwrite=True")
+    if not callable(factory):
+        raise ValueError(f"factory {factory!r} for env {name!r} is not callable")
+    if not isinstance(design_space, DesignSpace):
+        raise ValueError(
+            f"design_space {design_space!r} for env {name!r} is invalid: expected a DesignSpace"
+        )
+    ENVS[name] = EnvEntry(factory, design_space)
+
+
+def env_names() -> tuple[str, ...]:
+    """Registered env names, sorted."""
+    return tuple(sorted(ENVS))
+
+
+def _entry(name: str) -> EnvEntry:
+    try:
+        return ENVS[name]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"unknown env {name!r}: choose from {', '.join(env_names())}"
+        ) from None
+
+
+def get_design_space(name: str) -> DesignSpace:
+    """The design space of a registered env.
+
+    Examples:
+        >>> get_design_space("cartpole").names
+        ('pole_length',)
+    """
+    return _entry(name).design_space
+
+
+def make_env(
+    name: str,
+    design=None,
+    num_envs: int = 1,
+    seed: int | None = None,
+    device="cpu",
+    **env_kwargs,
+) -> TransformedEnv:
+    """Builds a registered env conditioned on its design.
+
+    Returns ``TransformedEnv(base_env, DesignConditioning(space, design))``:
+    the observations carry ``"observation"`` and the normalised ``"design"``
+    (``[num_envs, dim]`` in ``[-1, 1]``). Change designs later with
+    ``env.transform.set_design(theta, env_ids)``, which also updates the
+    physics.
+
+    Args:
+        name (str): a name from :func:`env_names`.
+        design (tensor or sequence, optional): own units, ``[dim]`` (all
+            sub-envs) or ``[num_envs, dim]``; validated against the space.
+            ``None`` means the space's default.
+        num_envs (int): number of sub-envs (batch size ``[num_envs]``), >= 1.
+        seed (int, optional): seed of the base env.
+        device (torch.device or str): device of the env.
+        **env_kwargs: forwarded to the env factory (e.g. ``shaped=False`` or
+            ``max_episode_steps=200`` for cartpole).
+
+    Examples:
+        >>> env = make_env("cartpole", design=[1.0], num_envs=4, seed=0)
+        >>> td = env.rollout(5)
+        >>> td["next", "design"].shape
+        torch.Size([4, 5, 1])
+    """
+    entry = _entry(name)
+    num_envs = check_num_envs(num_envs)
+    space = entry.design_space
+    if design is not None:
+        theta = space._check(design, space._low64.dtype)
+        if theta.ndim != 1 and theta.shape != (num_envs, space.dim):
+            raise ValueError(
+                f"design shape {list(theta.shape)} is invalid: expected [{space.dim}] or "
+                f"[{num_envs}, {space.dim}]"
+            )
+        design = theta
+    base = entry.factory(
+        num_envs=num_envs, design=design, seed=seed, device=device, **env_kwargs
+    )
+    return TransformedEnv(base, DesignConditioning(space, design))

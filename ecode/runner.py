@@ -1,0 +1,125 @@
+"""The run loop: the one place where scheduler, trainer and envs meet.
+
+``run(cfg, run_dir)`` asks the scheduler for trials, trains each with the PPO
+trainer, tells the scheduler the score and journals every trial, then evaluates
+the best design and writes the run's results:
+
+* ``trials.jsonl`` — one line per trial (bracket, rung, design, steps, score, wall time);
+* ``summary.json`` — the run's outcome (best design, final return, budget used);
+* ``best_design.json`` — the best design, name -> value in its own units;
+* ``policy.pt`` — the final policy bank (trainer state);
+* ``logs/`` — per-trial metrics through a TorchRL logger (CSV by default).
+"""
+from __future__ import annotations
+
+import functools
+import json
+import math
+import random
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+from torchrl.record.loggers import get_logger
+from tqdm import tqdm
+
+from ecode.envs import get_design_space, make_env
+from ecode.schedulers import steps_per_unit
+from ecode.upn import PPOConfig, PPOTrainer
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def build(cfg: DictConfig):
+    """Instantiate ``(space, scheduler, trainer, steps_per_unit)`` from a run config."""
+    space = get_design_space(cfg.env.name)
+    env_kwargs = OmegaConf.to_container(cfg.env.kwargs, resolve=True)
+    env_fn = functools.partial(make_env, cfg.env.name, **env_kwargs)
+    scheduler = instantiate(cfg.scheduler.search, space=space, seed=cfg.seed)
+    trainer = PPOTrainer(
+        env_fn,
+        PPOConfig(**OmegaConf.to_container(cfg.ppo, resolve=True)),
+        policy_mode=cfg.scheduler.policy_mode,
+        seed=cfg.seed,
+    )
+    spu = steps_per_unit(
+        int(cfg.budget.total_steps), scheduler.total_resource, scheduler.min_resource, trainer.min_trial_steps
+    )
+    return space, scheduler, trainer, spu
+
+
+def _finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+def run(cfg: DictConfig, run_dir: str | Path) -> dict:
+    """Run one co-design search and write its results to ``run_dir``; returns the summary."""
+    start = time.perf_counter()
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(int(cfg.torch_threads))
+    seed_everything(int(cfg.seed))
+    space, scheduler, trainer, spu = build(cfg)
+    logger = get_logger(cfg.logger, logger_name=str(run_dir / "logs"), experiment_name="ecode")
+
+    env_steps = 0
+    n_trials = 0
+    budget = int(cfg.budget.total_steps)
+    with open(run_dir / "trials.jsonl", "w") as journal, tqdm(
+        total=budget, unit="step", unit_scale=True, disable=not cfg.progress, desc=f"{cfg.env.name}/{cfg.scheduler.name}"
+    ) as bar:
+        while (trial := scheduler.ask()) is not None:
+            result = trainer.train(trial.design, trial.resource * spu, key=trial.config_id)
+            scheduler.tell(trial, result.score)
+            env_steps += result.steps
+            record = {
+                **trial.to_dict(),
+                "design": space.as_dict(trial.design),
+                "steps": result.steps,
+                "score": _finite(result.score),
+                "episodes": result.episodes,
+                "num_envs": result.num_envs,
+                "wall_time_s": round(result.wall_time_s, 4),
+            }
+            journal.write(json.dumps(record) + "\n")
+            journal.flush()
+            if logger is not None:
+                for name, value in (("score", result.score), ("steps", result.steps), ("env_steps", env_steps),
+                                    ("wall_time_s", result.wall_time_s), *result.losses.items()):
+                    logger.log_scalar(f"trial/{name}", value, step=n_trials)
+            n_trials += 1
+            bar.update(result.steps)
+            bar.set_postfix(trials=n_trials, bracket=trial.bracket, rung=trial.rung, best=f"{scheduler.best()[1]:.1f}")
+
+    best_trial, best_score = scheduler.best()
+    final = trainer.evaluate(best_trial.design, int(cfg.final_eval_episodes), key=best_trial.config_id)
+    best_design = space.as_dict(best_trial.design)
+    summary = {
+        "env": cfg.env.name,
+        "scheduler": cfg.scheduler.name,
+        "policy_mode": cfg.scheduler.policy_mode,
+        "seed": int(cfg.seed),
+        "best_design": best_design,
+        "best_score": _finite(best_score),
+        "best_trial": best_trial.trial_id,
+        "final_return_mean": statistics.fmean(final),
+        "final_return_std": statistics.pstdev(final),
+        "final_returns": final,
+        "env_steps": env_steps,
+        "budget_steps": budget,
+        "steps_per_unit": spu,
+        "n_trials": n_trials,
+        "wall_time_s": round(time.perf_counter() - start, 3),
+    }
+    (run_dir / "best_design.json").write_text(json.dumps(best_design, indent=2) + "\n")
+    torch.save(trainer.state_dict(), run_dir / "policy.pt")
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary

@@ -1,0 +1,61 @@
+"""PPO settings of the UPN trainer (mirrored by ``conf/ppo/*.yaml``)."""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+SCORE_MODES = ("train", "eval")
+POLICY_MODES = ("shared", "per_design")
+
+
+@dataclass
+class PPOConfig:
+    """Hyper-parameters of :class:`~ecode.upn.PPOTrainer`.
+
+    A trial of ``S`` env steps runs ``S // frames_per_batch`` PPO iterations
+    (so each batch holds between ``frames_per_batch`` and twice that many frames)
+    on ``min(num_envs, S // min_steps_per_env)`` copies of the design (at least
+    one; ``min_steps_per_env=None`` means the env's episode limit), so that
+    episodes finish inside the trial and its score (the mean return of its last
+    ``score_episodes`` completed episodes) is measured.
+
+    Examples:
+        >>> cfg = PPOConfig(num_envs=8, frames_per_batch=256)
+        >>> cfg.epochs
+        4
+    """
+
+    num_envs: int = 128
+    frames_per_batch: int = 4096
+    min_steps_per_env: int | None = None
+    epochs: int = 4
+    minibatch_size: int = 1024
+    lr: float = 1e-3
+    gamma: float = 0.99
+    lmbda: float = 0.95
+    clip_epsilon: float = 0.2
+    entropy_coeff: float = 0.0
+    critic_coeff: float = 0.5
+    max_grad_norm: float = 0.5
+    hidden_sizes: list[int] = field(default_factory=lambda: [64, 64, 64])
+    score: str = "train"
+    score_episodes: int = 10
+    eval_episodes: int = 10
+
+    def __post_init__(self):
+        for name in ("num_envs", "frames_per_batch", "epochs", "minibatch_size",
+                     "score_episodes", "eval_episodes"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ValueError(f"ppo.{name}={value!r} is invalid: must be an integer >= 1")
+        if self.min_steps_per_env is not None and (not isinstance(self.min_steps_per_env, int)
+                                                   or self.min_steps_per_env < 1):
+            raise ValueError(f"ppo.min_steps_per_env={self.min_steps_per_env!r} is invalid: "
+                             "must be null (= the env's episode limit) or an integer >= 1")
+        if self.score not in SCORE_MODES:
+            raise ValueError(f"ppo.score={self.score!r} is invalid: choose from {', '.join(SCORE_MODES)}")
+        if not self.lr > 0:
+            raise ValueError(f"ppo.lr={self.lr!r} is invalid: must be > 0")
+        self.hidden_sizes = [int(h) for h in self.hidden_sizes]
+
+    def to_dict(self) -> dict:
+        return asdict(self)

@@ -1,0 +1,305 @@
+"""PPO training of the UPN on one design at a time (one *trial*).
+
+Built from TorchRL's parts, in the shape of ``sota-implementations/ppo``: a
+``Collector`` gathers batches from a batched design-conditioned env, ``GAE``
+computes advantages and ``ClipPPOLoss`` gives the loss. What TorchRL lacks and is
+written here: the policy bank (one UPN shared by all designs, or one policy per
+design) and the per-trial bookkeeping (score, steps, episodes).
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Hashable, Sequence
+from dataclasses import asdict, dataclass, field
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.collectors import Collector
+from torchrl.envs import EnvBase, RewardSum, TransformedEnv
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+from ecode.upn.config import POLICY_MODES, PPOConfig
+from ecode.upn.networks import make_upn
+
+SHARED_KEY = "shared"
+
+
+@dataclass
+class TrialResult:
+    """What one call of :meth:`PPOTrainer.train` measured.
+
+    ``score`` is the mean of ``episode_returns`` (the last completed training
+    episodes, or the deterministic evaluation episodes when ``ppo.score=eval``);
+    when no episode finished inside the trial it is the mean return of the
+    episodes still running at its end, and ``episodes`` is 0.
+    """
+
+    score: float
+    steps: int
+    episodes: int
+    episode_returns: list[float]
+    iterations: int
+    num_envs: int
+    wall_time_s: float
+    losses: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class _Policy:
+    """An actor-critic with its PPO loss, advantage module and optimiser."""
+
+    def __init__(self, actor, critic, cfg: PPOConfig):
+        self.actor, self.critic = actor, critic
+        self.advantage = GAE(gamma=cfg.gamma, lmbda=cfg.lmbda, value_network=critic, average_gae=False)
+        self.loss = ClipPPOLoss(
+            actor,
+            critic,
+            clip_epsilon=cfg.clip_epsilon,
+            entropy_bonus=cfg.entropy_coeff > 0,
+            entropy_coeff=cfg.entropy_coeff,
+            critic_coeff=cfg.critic_coeff,
+            loss_critic_type="l2",
+            normalize_advantage=True,
+        )
+        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.lr)
+
+    def state_dict(self) -> dict:
+        return {
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.optimizer.load_state_dict(state["optimizer"])
+
+
+class PPOTrainer:
+    """Trains and evaluates UPN policies, one design (trial) at a time.
+
+    Args:
+        env_fn: builds a design-conditioned env: ``env_fn(design=..., num_envs=...,
+            seed=...)`` (for example ``functools.partial(ecode.envs.make_env, "cartpole")``).
+        config: PPO settings.
+        policy_mode: ``"shared"`` — one UPN whose weights and optimiser state carry
+            over from trial to trial (ECoDe); ``"per_design"`` — an independent
+            policy per design, resumed when the same design is trained again
+            (HyperBand / RandomSearch baselines).
+        seed: seeds network initialisation and the envs of each trial.
+
+    Examples:
+        >>> import functools
+        >>> from ecode.envs import make_env
+        >>> trainer = PPOTrainer(functools.partial(make_env, "cartpole"),
+        ...                      PPOConfig(num_envs=4, frames_per_batch=256, min_steps_per_env=64))
+        >>> result = trainer.train((0.5,), steps=512)
+        >>> result.steps <= 512
+        True
+        >>> len(trainer.evaluate((0.5,), episodes=2))
+        2
+    """
+
+    def __init__(
+        self,
+        env_fn: Callable[..., EnvBase],
+        config: PPOConfig | None = None,
+        policy_mode: str = "shared",
+        seed: int = 0,
+    ):
+        if policy_mode not in POLICY_MODES:
+            raise ValueError(f"policy_mode={policy_mode!r} is invalid: choose from {', '.join(POLICY_MODES)}")
+        self.env_fn = env_fn
+        self.config = config or PPOConfig()
+        self.policy_mode = policy_mode
+        self.seed = int(seed)
+        self.trials_run = 0
+        self._policies: dict[Hashable, _Policy] = {}
+        probe = env_fn(num_envs=1)
+        self._specs = (probe.observation_spec.clone(), probe.full_action_spec["action"].clone())
+        self.max_episode_steps = int(probe.base_env.max_episode_steps)
+        probe.close()
+
+    # -- policies ---------------------------------------------------------------
+    def _key(self, design: Sequence[float], key: Hashable | None) -> Hashable:
+        if self.policy_mode == SHARED_KEY:
+            return SHARED_KEY
+        return tuple(float(v) for v in design) if key is None else key
+
+    def policy(self, design: Sequence[float] = (), key: Hashable | None = None) -> _Policy:
+        """The policy that trains/acts for ``design`` (created on first use)."""
+        key = self._key(design, key)
+        if key not in self._policies:
+            # Each new policy's initial weights depend only on the seed and how
+            # many policies exist, not on the global RNG stream.
+            generator_state = torch.random.get_rng_state()
+            torch.manual_seed(self.seed * 7919 + len(self._policies))
+            actor, critic = make_upn(*self._specs, hidden_sizes=self.config.hidden_sizes)
+            torch.random.set_rng_state(generator_state)
+            self._policies[key] = _Policy(actor, critic, self.config)
+        return self._policies[key]
+
+    def _make_env(self, design, num_envs: int) -> TransformedEnv:
+        self.trials_run += 1
+        env = self.env_fn(design=design, num_envs=num_envs, seed=self.seed * 1_000_003 + self.trials_run)
+        env.append_transform(RewardSum())
+        return env
+
+    # -- training ---------------------------------------------------------------
+    def plan(self, steps: int) -> tuple[int, int, int]:
+        """``(iterations, num_envs, rollout_length)`` for a trial of ``steps``.
+
+        The trial uses ``iterations * num_envs * rollout_length <= steps`` env steps
+        (short of it by less than ``iterations * num_envs``).
+        """
+        cfg = self.config
+        train_steps = steps - (self.eval_reserve if cfg.score == "eval" else 0)
+        if train_steps < cfg.frames_per_batch:
+            raise ValueError(
+                f"a trial of {steps} steps is too small: it needs at least one PPO batch of "
+                f"ppo.frames_per_batch={cfg.frames_per_batch} frames"
+                + (f" plus {self.eval_reserve} evaluation steps" if cfg.score == "eval" else "")
+            )
+        iterations = train_steps // cfg.frames_per_batch
+        num_envs = max(1, min(cfg.num_envs, train_steps // self.min_steps_per_env))
+        rollout_length = train_steps // (iterations * num_envs)
+        return iterations, num_envs, rollout_length
+
+    @property
+    def min_steps_per_env(self) -> int:
+        """Steps each env copy gets at least in a trial (so that its episodes can finish)."""
+        return self.config.min_steps_per_env or self.max_episode_steps
+
+    @property
+    def eval_reserve(self) -> int:
+        """Steps set aside in each trial for its evaluation episodes (``ppo.score=eval``)."""
+        return self.config.eval_episodes * self.max_episode_steps
+
+    @property
+    def min_trial_steps(self) -> int:
+        """The smallest trial :meth:`train` accepts."""
+        return self.config.frames_per_batch + (self.eval_reserve if self.config.score == "eval" else 0)
+
+    def train(self, design: Sequence[float], steps: int, key: Hashable | None = None) -> TrialResult:
+        """Train the policy of ``design`` (own units) for at most ``steps`` env steps."""
+        start = time.perf_counter()
+        cfg = self.config
+        iterations, num_envs, rollout_length = self.plan(int(steps))
+        policy = self.policy(design, key)
+        env = self._make_env(design, num_envs)
+        frames_per_batch = num_envs * rollout_length
+        collector = Collector(
+            env,
+            policy.actor,
+            frames_per_batch=frames_per_batch,
+            total_frames=iterations * frames_per_batch,
+            auto_register_policy_transforms=False,
+            trust_policy=True,
+            track_traj_ids=False,  # unused here, and ~20% of the collector's per-step cost
+        )
+        returns: list[float] = []
+        losses: dict[str, float] = {}
+        used = 0
+        for data in collector:
+            used += data.numel()
+            returns.extend(_finished_returns(data))
+            losses = self._update(policy, data)
+        collector.shutdown()
+        episodes = len(returns)
+        if cfg.score == "eval":
+            eval_returns, eval_steps = self._evaluate(policy, design, cfg.eval_episodes)
+            used += eval_steps
+            scored = eval_returns
+        else:
+            scored = returns[-cfg.score_episodes:] if returns else _running_returns(data)
+        env.close()
+        return TrialResult(
+            score=float(sum(scored) / len(scored)),
+            steps=used,
+            episodes=episodes,
+            episode_returns=[float(r) for r in scored],
+            iterations=iterations,
+            num_envs=num_envs,
+            wall_time_s=time.perf_counter() - start,
+            losses=losses,
+        )
+
+    def _update(self, policy: _Policy, data: TensorDictBase) -> dict[str, float]:
+        cfg = self.config
+        with torch.no_grad():
+            policy.advantage(data)
+        flat = data.reshape(-1)
+        minibatch = min(cfg.minibatch_size, flat.numel())
+        params = list(policy.loss.parameters())
+        for _ in range(cfg.epochs):
+            for index in torch.randperm(flat.numel()).split(minibatch):
+                out = policy.loss(flat[index])
+                loss = out["loss_objective"] + out["loss_critic"]
+                if "loss_entropy" in out.keys():
+                    loss = loss + out["loss_entropy"]
+                policy.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
+                policy.optimizer.step()
+        return {k: float(v.detach()) for k, v in out.items() if k.startswith("loss_")}
+
+    # -- evaluation -------------------------------------------------------------
+    def evaluate(self, design: Sequence[float], episodes: int = 10, key: Hashable | None = None) -> list[float]:
+        """Returns of ``episodes`` deterministic (mode-action) episodes of ``design``."""
+        returns, _ = self._evaluate(self.policy(design, key), design, episodes)
+        return returns
+
+    @torch.no_grad()
+    def _evaluate(self, policy: _Policy, design, episodes: int) -> tuple[list[float], int]:
+        """Run one episode in each of ``episodes`` envs; returns (returns, steps used)."""
+        env = self._make_env(design, episodes)
+        td = env.reset()
+        total = torch.zeros(episodes)
+        running = torch.ones(episodes, dtype=torch.bool)
+        steps = 0
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            for _ in range(self.max_episode_steps):
+                td = env.step(policy.actor(td))
+                steps += int(running.sum())
+                total += td["next", "reward"].reshape(episodes) * running
+                running &= ~td["next", "done"].reshape(episodes)
+                if not running.any():
+                    break
+                td = td["next"]
+        env.close()
+        return total.tolist(), steps
+
+    # -- state ------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {
+            "policy_mode": self.policy_mode,
+            "trials_run": self.trials_run,
+            "policies": {key: p.state_dict() for key, p in self._policies.items()},
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        if state["policy_mode"] != self.policy_mode:
+            raise ValueError(
+                f"checkpoint holds policy_mode={state['policy_mode']!r} but this trainer uses {self.policy_mode!r}"
+            )
+        self._policies.clear()
+        for key, policy_state in state["policies"].items():
+            self.policy(key=key).load_state_dict(policy_state)
+        self.trials_run = state["trials_run"]
+
+
+def _finished_returns(data: TensorDictBase) -> list[float]:
+    """Returns of the episodes that ended in a collected batch, in time order."""
+    done = data["next", "done"].squeeze(-1).transpose(0, -1)  # [time, env]
+    episode_reward = data["next", "episode_reward"].squeeze(-1).transpose(0, -1)
+    return episode_reward[done].tolist()
+
+
+def _running_returns(data: TensorDictBase) -> list[float]:
+    """Returns so far of the episodes still running at the end of a batch."""
+    return data["next", "episode_reward"][..., -1, 0].reshape(-1).tolist()

@@ -1,0 +1,78 @@
+"""Tiny-budget runs of the real CLI (`python -m ecode.train`)."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+# A schedule of 12 resource units (M=3, eta=3) and 64-frame PPO batches: a whole search in seconds.
+TINY = ["scheduler.search.max_resource=3", "ppo.num_envs=2", "ppo.frames_per_batch=64", "ppo.min_steps_per_env=32",
+        "ppo.minibatch_size=32", "ppo.epochs=1", "budget.total_steps=1600", "final_eval_episodes=2", "progress=false"]
+SUMMARY_KEYS = {"env", "scheduler", "seed", "best_design", "best_score", "final_return_mean", "final_return_std",
+                "env_steps", "budget_steps", "wall_time_s", "n_trials"}
+
+
+def cli(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "ecode.train", *args], cwd=cwd, capture_output=True, text=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scheduler,policy_mode,n_trials", [
+    ("random_search", "per_design", 4),   # 12 units // 3
+    ("hyperband", "per_design", 6),       # (3,1)(1,3) | (2,3)
+    ("ecode", "shared", 6),
+])
+def test_cli_run_writes_summary_and_journal(tmp_path, scheduler, policy_mode, n_trials):
+    out = cli(f"scheduler={scheduler}", f"hydra.run.dir={tmp_path}", *TINY)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert SUMMARY_KEYS <= summary.keys()
+    assert summary["scheduler"] == scheduler and summary["policy_mode"] == policy_mode
+    assert summary["n_trials"] == n_trials
+    assert set(summary["best_design"]) == {"pole_length"}
+    assert 0.1 <= summary["best_design"]["pole_length"] <= 3.0
+    assert 0.95 * 1600 <= summary["env_steps"] <= 1600 == summary["budget_steps"]
+    trials = [json.loads(line) for line in (tmp_path / "trials.jsonl").read_text().splitlines()]
+    assert len(trials) == n_trials
+    assert sum(t["steps"] for t in trials) == summary["env_steps"]
+    assert {"bracket", "rung", "design", "steps", "score", "wall_time_s"} <= trials[0].keys()
+    assert max(t["score"] for t in trials) == summary["best_score"]
+    assert (tmp_path / "policy.pt").exists()
+    assert json.loads((tmp_path / "best_design.json").read_text()) == summary["best_design"]
+    assert list((tmp_path / "logs").rglob("*.csv")), "per-trial metrics go through TorchRL's CSV logger"
+
+
+@pytest.mark.slow
+def test_cli_acrobot(tmp_path):
+    out = cli("env=acrobot", f"hydra.run.dir={tmp_path}", *TINY)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert set(summary["best_design"]) == {"link_length_1", "link_length_2", "link_mass_1", "link_mass_2"}
+
+
+@pytest.mark.slow
+def test_multirun_sweeps_seeds_and_schedulers(tmp_path):
+    out = cli("-m", "seed=0,1", "scheduler=random_search,ecode", f"hydra.sweep.dir={tmp_path}", *TINY)
+    assert out.returncode == 0, out.stderr
+    summaries = sorted(p.parent.name for p in tmp_path.rglob("summary.json"))
+    assert summaries == ["cartpole_ecode_seed0", "cartpole_ecode_seed1",
+                         "cartpole_random_search_seed0", "cartpole_random_search_seed1"]
+
+
+def test_budget_too_small_states_the_minimum(tmp_path):
+    out = cli(f"hydra.run.dir={tmp_path}", *TINY[:-2], "budget.total_steps=500")
+    assert out.returncode == 2
+    assert "budget.total_steps=500 is too small" in out.stderr
+    assert "minimum is budget.total_steps=768" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_same_seed_same_search(tmp_path):
+    runs = []
+    for name in ("a", "b"):
+        assert cli(f"hydra.run.dir={tmp_path / name}", *TINY).returncode == 0
+        runs.append([{k: v for k, v in json.loads(line).items() if k != "wall_time_s"}
+                     for line in (tmp_path / name / "trials.jsonl").read_text().splitlines()])
+    assert runs[0] == runs[1]

@@ -1,0 +1,46 @@
+import torch
+from torchrl.data import Bounded, Composite, Unbounded
+
+from ecode.envs import make_env
+from ecode.upn import make_upn
+
+
+def _continuous_specs(obs_dim=5, design_dim=2, action_dim=3):
+    obs = Composite(observation=Unbounded(shape=(4, obs_dim)), design=Bounded(-1, 1, shape=(4, design_dim)),
+                    shape=(4,))
+    return obs, Bounded(-2.0, 2.0, shape=(4, action_dim))
+
+
+def test_discrete_actor_and_critic_read_observation_and_design():
+    env = make_env("cartpole", num_envs=4)
+    actor, critic = make_upn(env.observation_spec, env.action_spec)
+    td = critic(actor(env.reset()))
+    assert td["action"].shape == (4,)
+    assert env.action_spec.is_in(td["action"])
+    assert td["action_log_prob"].shape == (4,)
+    assert td["state_value"].shape == (4, 1)
+    # The design is an input: changing it changes the value estimate.
+    other = td.clone()
+    other["design"] = -td["design"] + 0.5
+    assert not torch.allclose(critic(other)["state_value"], td["state_value"])
+
+
+def test_continuous_actor_samples_inside_the_action_box():
+    obs_spec, action_spec = _continuous_specs()
+    actor, critic = make_upn(obs_spec, action_spec, hidden_sizes=(32, 32))
+    td = obs_spec.rand()
+    out = critic(actor(td))
+    assert out["action"].shape == (4, 3)
+    assert (out["action"].abs() <= 2.0).all()
+    assert out["state_value"].shape == (4, 1)
+    linear = [m for m in actor.modules() if isinstance(m, torch.nn.Linear)]
+    assert [m.in_features for m in linear][0] == 7  # 5 observation + 2 design
+    assert len(linear) == 3
+
+
+def test_default_architecture_is_three_hidden_layers_of_64():
+    env = make_env("acrobot", num_envs=2)
+    actor, critic = make_upn(env.observation_spec, env.action_spec)
+    for module, out in ((actor, 3), (critic, 1)):
+        shapes = [(m.in_features, m.out_features) for m in module.modules() if isinstance(m, torch.nn.Linear)]
+        assert shapes == [(6 + 4, 64), (64, 64), (64, 64), (64, out)]

@@ -1,0 +1,100 @@
+import functools
+
+import pytest
+import torch
+
+from ecode.envs import make_env
+from ecode.upn import PPOConfig, PPOTrainer
+
+TINY = dict(num_envs=4, frames_per_batch=128, min_steps_per_env=64, minibatch_size=64, epochs=2)
+
+
+def trainer(mode="shared", env="cartpole", **overrides):
+    return PPOTrainer(functools.partial(make_env, env), PPOConfig(**{**TINY, **overrides}), policy_mode=mode, seed=0)
+
+
+def test_plan_spends_at_most_the_steps_and_nearly_all_of_them():
+    t = trainer()
+    for steps in (128, 200, 1000, 5035, 77_777):
+        iterations, num_envs, rollout = t.plan(steps)
+        used = iterations * num_envs * rollout
+        assert used <= steps
+        assert steps - used < iterations * num_envs
+        assert 128 <= num_envs * rollout < 2 * 128 + num_envs
+        assert num_envs == max(1, min(4, steps // 64))
+
+
+def test_trial_smaller_than_one_batch_is_a_clear_error():
+    with pytest.raises(ValueError, match="127 steps is too small.*frames_per_batch=128"):
+        trainer().train((0.5,), steps=127)
+
+
+def test_train_reports_steps_episodes_and_score():
+    result = trainer().train((0.5,), steps=1000)
+    assert result.steps <= 1000 and result.steps > 1000 - result.iterations * result.num_envs
+    assert result.episodes > 0  # a random CartPole policy falls within ~20 steps
+    assert 1 <= len(result.episode_returns) <= 10
+    assert result.score == pytest.approx(sum(result.episode_returns) / len(result.episode_returns))
+
+
+def test_shared_mode_keeps_one_policy_and_carries_it_over():
+    t = trainer("shared")
+    t.train((0.5,), steps=256)
+    weights = [p.clone() for p in t.policy().actor.parameters()]
+    t.train((2.0,), steps=256)
+    assert len(t.state_dict()["policies"]) == 1
+    assert any(not torch.equal(a, b) for a, b in zip(weights, t.policy().actor.parameters()))
+
+
+def test_per_design_mode_keeps_an_independent_policy_per_design():
+    t = trainer("per_design")
+    t.train((0.5,), steps=256, key=0)
+    first = [p.clone() for p in t.policy(key=0).actor.parameters()]
+    t.train((2.0,), steps=256, key=1)
+    assert set(t.state_dict()["policies"]) == {0, 1}
+    assert all(torch.equal(a, b) for a, b in zip(first, t.policy(key=0).actor.parameters()))
+    assert t.policy(key=0) is not t.policy(key=1)
+
+
+def test_state_dict_round_trip_restores_policies_and_optimiser():
+    t = trainer("per_design")
+    t.train((0.5,), steps=256, key=3)
+    fresh = trainer("per_design")
+    fresh.load_state_dict(t.state_dict())
+    for a, b in zip(t.policy(key=3).actor.parameters(), fresh.policy(key=3).actor.parameters()):
+        assert torch.equal(a, b)
+    assert fresh.policy(key=3).optimizer.state_dict()["state"].keys() == \
+        t.policy(key=3).optimizer.state_dict()["state"].keys()
+    with pytest.raises(ValueError, match="policy_mode"):
+        trainer("shared").load_state_dict(t.state_dict())
+
+
+def test_evaluate_runs_one_deterministic_episode_per_env():
+    t = trainer()
+    returns = t.evaluate((0.5,), episodes=3)
+    assert len(returns) == 3
+    assert all(0 < r <= 500 for r in returns)
+
+
+def test_eval_score_mode_counts_evaluation_steps_in_the_trial():
+    t = trainer(score="eval", eval_episodes=2)
+    assert t.min_trial_steps == 128 + 2 * 500
+    result = t.train((0.5,), steps=2000)
+    assert result.steps <= 2000
+    assert len(result.episode_returns) == 2
+
+
+def test_ppo_learns_cartpole():
+    torch.manual_seed(0)
+    t = PPOTrainer(functools.partial(make_env, "cartpole", shaped=False),
+                   PPOConfig(num_envs=8, frames_per_batch=1024, min_steps_per_env=500), seed=0)
+    first = t.train((0.5,), steps=2048).score
+    for _ in range(5):
+        last = t.train((0.5,), steps=8192).score
+    assert first < 60
+    assert last > 150
+
+
+def test_bad_policy_mode_is_rejected():
+    with pytest.raises(ValueError, match="policy_mode='both'.*shared, per_design"):
+        trainer("both")

@@ -56,6 +56,14 @@ def build(cfg: DictConfig):
     return space, scheduler, trainer, spu
 
 
+def next_trials(scheduler, together: bool) -> list:
+    """The next trials to train: the rest of the current rung, or just the next one."""
+    if together:
+        return scheduler.ask_rung()
+    trial = scheduler.ask()
+    return [] if trial is None else [trial]
+
+
 def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
@@ -70,34 +78,40 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     space, scheduler, trainer, spu = build(cfg)
     logger = get_logger(cfg.logger, logger_name=str(run_dir / "logs"), experiment_name="ecode")
 
+    # The shared UPN can train all trials of a rung at once (one batched env, a
+    # design per group of sub-envs); per-design policies go one trial at a time.
+    together = bool(cfg.concurrent_trials) and trainer.policy_mode == "shared"
     env_steps = 0
     n_trials = 0
     budget = int(cfg.budget.total_steps)
     with open(run_dir / "trials.jsonl", "w") as journal, tqdm(
         total=budget, unit="step", unit_scale=True, disable=not cfg.progress, desc=f"{cfg.env.name}/{cfg.scheduler.name}"
     ) as bar:
-        while (trial := scheduler.ask()) is not None:
-            result = trainer.train(trial.design, trial.resource * spu, key=trial.config_id)
-            scheduler.tell(trial, result.score)
-            env_steps += result.steps
-            record = {
-                **trial.to_dict(),
-                "design": space.as_dict(trial.design),
-                "steps": result.steps,
-                "score": _finite(result.score),
-                "episodes": result.episodes,
-                "num_envs": result.num_envs,
-                "wall_time_s": round(result.wall_time_s, 4),
-            }
-            journal.write(json.dumps(record) + "\n")
-            journal.flush()
-            if logger is not None:
-                for name, value in (("score", result.score), ("steps", result.steps), ("env_steps", env_steps),
-                                    ("wall_time_s", result.wall_time_s), *result.losses.items()):
-                    logger.log_scalar(f"trial/{name}", value, step=n_trials)
-            n_trials += 1
-            bar.update(result.steps)
-            bar.set_postfix(trials=n_trials, bracket=trial.bracket, rung=trial.rung, best=f"{scheduler.best()[1]:.1f}")
+        while trials := next_trials(scheduler, together):
+            results = trainer.train_many([t.design for t in trials], trials[0].resource * spu,
+                                         [t.config_id for t in trials])
+            for trial, result in zip(trials, results):
+                scheduler.tell(trial, result.score)
+                env_steps += result.steps
+                record = {
+                    **trial.to_dict(),
+                    "design": space.as_dict(trial.design),
+                    "steps": result.steps,
+                    "score": _finite(result.score),
+                    "episodes": result.episodes,
+                    "num_envs": result.num_envs,
+                    "wall_time_s": round(result.wall_time_s, 4),
+                    "update_time_s": round(result.update_time_s, 4),
+                }
+                journal.write(json.dumps(record) + "\n")
+                journal.flush()
+                if logger is not None:
+                    for name, value in (("score", result.score), ("steps", result.steps), ("env_steps", env_steps),
+                                        ("wall_time_s", result.wall_time_s), *result.losses.items()):
+                        logger.log_scalar(f"trial/{name}", value, step=n_trials)
+                n_trials += 1
+                bar.update(result.steps)
+                bar.set_postfix(trials=n_trials, bracket=trial.bracket, rung=trial.rung, best=f"{scheduler.best()[1]:.1f}")
 
     best_trial, best_score = scheduler.best()
     final = trainer.evaluate(best_trial.design, int(cfg.final_eval_episodes), key=best_trial.config_id)

@@ -73,6 +73,6 @@ def test_same_seed_same_search(tmp_path):
     runs = []
     for name in ("a", "b"):
         assert cli(f"hydra.run.dir={tmp_path / name}", *TINY).returncode == 0
-        runs.append([{k: v for k, v in json.loads(line).items() if k != "wall_time_s"}
+        runs.append([{k: v for k, v in json.loads(line).items() if not k.endswith("time_s")}
                      for line in (tmp_path / name / "trials.jsonl").read_text().splitlines()])
     assert runs[0] == runs[1]

@@ -75,22 +75,6 @@ class AcrobotEnv(DesignEnvBase):
     MAX_VEL_1 = 4 * _PI
     MAX_VEL_2 = 9 * _PI
 
-    def __init__(
-        self,
-        num_envs: int = 1,
-        design=None,
-        max_episode_steps: int = 500,
-        device="cpu",
-        seed: int | None = None,
-    ) -> None:
-        super().__init__(
-            num_envs,
-            design,
-            max_episode_steps=max_episode_steps,
-            device=device,
-            seed=seed,
-        )
-
     def _apply_design(self, design: torch.Tensor) -> None:
         l1, l2, m1, m2 = design.unbind(-1)
         lc1, lc2 = 0.5 * l1, 0.5 * l2

@@ -204,6 +204,17 @@ class Scheduler:
         self._batch_trial_ids.append(trial.trial_id)
         return trial
 
+    def ask_rung(self) -> list[Trial]:
+        """Asks every trial of the current rung not asked yet (``[]`` when finished).
+
+        The trials of one rung have the same resource and do not depend on each
+        other's scores, so they can be evaluated together, e.g. as one batch of
+        envs with a different design per sub-env.
+        """
+        if self._batch is None:
+            return []
+        return [self.ask() for _ in range(len(self._batch) - len(self._batch_trial_ids))]
+
     def tell(self, trial: Trial, score: float) -> None:
         """Records the score of an asked trial.
 

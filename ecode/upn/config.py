@@ -24,11 +24,11 @@ class PPOConfig:
         4
     """
 
-    num_envs: int = 128
+    num_envs: int = 256
     frames_per_batch: int = 4096
     min_steps_per_env: int | None = None
     epochs: int = 4
-    minibatch_size: int = 1024
+    minibatch_size: int = 2048
     lr: float = 1e-3
     gamma: float = 0.99
     lmbda: float = 0.95

@@ -43,6 +43,7 @@ class TrialResult:
     iterations: int
     num_envs: int
     wall_time_s: float
+    update_time_s: float = 0.0
     losses: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
@@ -65,7 +66,7 @@ class _Policy:
             loss_critic_type="l2",
             normalize_advantage=True,
         )
-        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.lr)
+        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.lr, foreach=True)
 
     def state_dict(self) -> dict:
         return {
@@ -166,7 +167,9 @@ class PPOTrainer:
                 + (f" plus {self.eval_reserve} evaluation steps" if cfg.score == "eval" else "")
             )
         iterations = train_steps // cfg.frames_per_batch
-        num_envs = max(1, min(cfg.num_envs, train_steps // self.min_steps_per_env))
+        # Each env gets iterations * floor(S / (iterations * n)) > S / n - iterations steps,
+        # so n <= S / (min_steps_per_env + iterations) guarantees min_steps_per_env each.
+        num_envs = max(1, min(cfg.num_envs, train_steps // (self.min_steps_per_env + iterations)))
         rollout_length = train_steps // (iterations * num_envs)
         return iterations, num_envs, rollout_length
 
@@ -187,12 +190,35 @@ class PPOTrainer:
 
     def train(self, design: Sequence[float], steps: int, key: Hashable | None = None) -> TrialResult:
         """Train the policy of ``design`` (own units) for at most ``steps`` env steps."""
+        return self.train_many([design], steps, [key])[0]
+
+    def train_many(
+        self, designs: Sequence[Sequence[float]], steps: int, keys: Sequence[Hashable] | None = None
+    ) -> list[TrialResult]:
+        """Train several designs at once, ``steps`` env steps each, in one batched env.
+
+        Each design gets the sub-envs, steps and PPO iterations that :meth:`train`
+        would give it alone; the sub-envs of all designs are stepped together (one
+        design per group of sub-envs) and every PPO update learns from all of them.
+        Only the shared UPN can train several designs at once.
+
+        Returns one :class:`TrialResult` per design; ``wall_time_s`` and
+        ``update_time_s`` are each design's equal share of the whole call.
+        """
         start = time.perf_counter()
         cfg = self.config
+        designs = [tuple(float(v) for v in d) for d in designs]
+        keys = list(keys) if keys is not None else [None] * len(designs)
+        if self.policy_mode != SHARED_KEY and len(designs) != 1:
+            raise ValueError(
+                f"policy_mode={self.policy_mode!r} trains one design at a time, got {len(designs)}: "
+                "only the shared UPN trains several designs together"
+            )
+        k = len(designs)
         iterations, num_envs, rollout_length = self.plan(int(steps))
-        policy = self.policy(design, key)
-        env = self._make_env(design, num_envs)
-        frames_per_batch = num_envs * rollout_length
+        policy = self.policy(designs[0], keys[0])
+        env = self._make_env(torch.tensor(designs).repeat_interleave(num_envs, dim=0), k * num_envs)
+        frames_per_batch = k * num_envs * rollout_length
         collector = Collector(
             env,
             policy.actor,
@@ -202,32 +228,41 @@ class PPOTrainer:
             trust_policy=True,
             track_traj_ids=False,  # unused here, and ~20% of the collector's per-step cost
         )
-        returns: list[float] = []
+        returns: list[list[float]] = [[] for _ in designs]
         losses: dict[str, float] = {}
-        used = 0
+        update_time = 0.0
         for data in collector:
-            used += data.numel()
-            returns.extend(_finished_returns(data))
+            groups = data.view(k, num_envs, rollout_length)
+            for j in range(k):
+                returns[j].extend(_finished_returns(groups[j]))
+            tick = time.perf_counter()
             losses = self._update(policy, data)
+            update_time += time.perf_counter() - tick
         collector.shutdown()
-        episodes = len(returns)
-        if cfg.score == "eval":
-            eval_returns, eval_steps = self._evaluate(policy, design, cfg.eval_episodes)
-            used += eval_steps
-            scored = eval_returns
-        else:
-            scored = returns[-cfg.score_episodes:] if returns else _running_returns(data)
         env.close()
-        return TrialResult(
-            score=float(sum(scored) / len(scored)),
-            steps=used,
-            episodes=episodes,
-            episode_returns=[float(r) for r in scored],
-            iterations=iterations,
-            num_envs=num_envs,
-            wall_time_s=time.perf_counter() - start,
-            losses=losses,
-        )
+        results = []
+        for j, design in enumerate(designs):
+            used = iterations * num_envs * rollout_length
+            if cfg.score == "eval":
+                scored, eval_steps = self._evaluate(policy, design, cfg.eval_episodes)
+                used += eval_steps
+            else:
+                scored = returns[j][-cfg.score_episodes:] or _running_returns(groups[j])
+            results.append(TrialResult(
+                score=float(sum(scored) / len(scored)),
+                steps=used,
+                episodes=len(returns[j]),
+                episode_returns=[float(r) for r in scored],
+                iterations=iterations,
+                num_envs=num_envs,
+                wall_time_s=0.0,
+                update_time_s=update_time / k,
+                losses=losses,
+            ))
+        wall = (time.perf_counter() - start) / k
+        for result in results:
+            result.wall_time_s = wall
+        return results
 
     def _update(self, policy: _Policy, data: TensorDictBase) -> dict[str, float]:
         cfg = self.config

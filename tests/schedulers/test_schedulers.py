@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from types import SimpleNamespace
 
 import ecode.schedulers as schedulers
 from ecode.schedulers import (
@@ -377,3 +378,22 @@ def test_docstring_examples_run(module):
     mod = __import__(f"ecode.schedulers.{module}", fromlist=["_"])
     result = doctest.testmod(mod)
     assert result.attempted > 0 and result.failed == 0
+
+
+@pytest.mark.parametrize("cls", [RandomSearch, HyperBand, ECoDe])
+def test_ask_rung_gives_the_same_trials_as_asking_one_by_one(cls):
+    space = SimpleNamespace(names=("x", "y"), low=(0.0, -1.0), high=(1.0, 1.0))
+    one_by_one, by_rung = cls(space, max_resource=9, eta=3, seed=5), cls(space, max_resource=9, eta=3, seed=5)
+    asked = []
+    while (trial := one_by_one.ask()) is not None:
+        asked.append(trial)
+        one_by_one.tell(trial, -abs(trial.design[0] - 0.3))
+    rungs = []
+    while rung := by_rung.ask_rung():
+        assert len({(t.bracket, t.rung, t.resource) for t in rung}) == 1
+        rungs.append(rung)
+        for trial in rung:
+            by_rung.tell(trial, -abs(trial.design[0] - 0.3))
+    assert [t for rung in rungs for t in rung] == asked
+    assert by_rung.ask_rung() == [] and by_rung.finished
+    assert by_rung.best() == one_by_one.best()

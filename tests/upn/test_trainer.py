@@ -21,7 +21,9 @@ def test_plan_spends_at_most_the_steps_and_nearly_all_of_them():
         assert used <= steps
         assert steps - used < iterations * num_envs
         assert 128 <= num_envs * rollout < 2 * 128 + num_envs
-        assert num_envs == max(1, min(4, steps // 64))
+        # Each env runs at least min_steps_per_env steps, unless the trial is too short for even one env.
+        assert 1 <= num_envs <= 4
+        assert num_envs == 1 or iterations * rollout >= 64
 
 
 def test_trial_smaller_than_one_batch_is_a_clear_error():

@@ -1,9 +1,9 @@
 # PPO settings of the UPN trainer (ecode.upn.PPOConfig).
-num_envs: 128             # most env copies of the trial's design
+num_envs: 256             # most env copies of the trial's design
 frames_per_batch: 4096    # PPO batch target; each batch holds [frames_per_batch, 2*frames_per_batch)
 min_steps_per_env: null     # fewer envs for short trials so episodes finish (null = the env's episode limit)
 epochs: 4
-minibatch_size: 1024
+minibatch_size: 2048
 lr: 1.0e-3
 gamma: 0.99
 lmbda: 0.95

@@ -19,13 +19,16 @@ def cli(*args, cwd=ROOT):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheduler,policy_mode,n_trials", [
-    ("random_search", "per_design", 4),   # 12 units // 3
-    ("hyperband", "per_design", 6),       # (3,1)(1,3) | (2,3)
-    ("ecode", "shared", 6),
+@pytest.mark.parametrize("scheduler,policy_mode,n_trials,extra", [
+    ("random_search", "per_design", 4, []),   # 12 units // 3
+    ("hyperband", "per_design", 6, []),       # (3,1)(1,3) | (2,3)
+    ("ecode", "shared", 6, []),               # a rung's trials trained together
+    ("ecode", "shared", 6, ["concurrent_trials=false"]),
+    ("hyperband", "shared", 6, []),           # ablation: forward HyperBand with the shared UPN
 ])
-def test_cli_run_writes_summary_and_journal(tmp_path, scheduler, policy_mode, n_trials):
-    out = cli(f"scheduler={scheduler}", f"hydra.run.dir={tmp_path}", *TINY)
+def test_cli_run_writes_summary_and_journal(tmp_path, scheduler, policy_mode, n_trials, extra):
+    out = cli(f"scheduler={scheduler}", f"scheduler.policy_mode={policy_mode}", f"hydra.run.dir={tmp_path}",
+              *TINY, *extra)
     assert out.returncode == 0, out.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert SUMMARY_KEYS <= summary.keys()

@@ -34,6 +34,12 @@ class TrialResult:
     episodes, or the deterministic evaluation episodes when ``ppo.score=eval``);
     when no episode finished inside the trial it is the mean return of the
     episodes still running at its end, and ``episodes`` is 0.
+
+    Examples:
+        >>> result = TrialResult(score=9.5, steps=512, episodes=2, episode_returns=[9.0, 10.0],
+        ...                      iterations=2, num_envs=4, wall_time_s=0.1)
+        >>> result.to_dict()["score"]
+        9.5
     """
 
     score: float

@@ -1,5 +1,4 @@
 import ast
-import doctest
 import json
 import math
 import os
@@ -369,15 +368,6 @@ def test_exports():
         "Trial", "Scheduler", "RandomSearch", "HyperBand", "ECoDe",
         "hyperband_brackets", "total_resource", "steps_per_unit",
     }
-
-
-@pytest.mark.parametrize(
-    "module", ["brackets", "trial", "budget", "base", "random_search", "hyperband"]
-)
-def test_docstring_examples_run(module):
-    mod = __import__(f"ecode.schedulers.{module}", fromlist=["_"])
-    result = doctest.testmod(mod)
-    assert result.attempted > 0 and result.failed == 0
 
 
 @pytest.mark.parametrize("cls", [RandomSearch, HyperBand, ECoDe])

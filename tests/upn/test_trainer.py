@@ -1,4 +1,5 @@
 import functools
+import math
 
 import pytest
 import torch
@@ -100,3 +101,27 @@ def test_ppo_learns_cartpole():
 def test_bad_policy_mode_is_rejected():
     with pytest.raises(ValueError, match="policy_mode='both'.*shared, per_design"):
         trainer("both")
+
+
+def test_train_many_gives_each_design_what_train_would_give_it():
+    t = trainer("shared")
+    designs = [(0.3,), (1.425,), (2.9,)]
+    results = t.train_many(designs, steps=1000, keys=[0, 1, 2])
+    iterations, num_envs, rollout = t.plan(1000)
+    assert len(results) == 3
+    for result in results:
+        assert result.steps == iterations * num_envs * rollout
+        assert result.num_envs == num_envs and result.iterations == iterations
+        assert result.episodes > 0
+    # Each group of sub-envs runs its own design: with the shaped reward a step is
+    # worth exp(-((l - 1.425) / 1)**2), so a return divided by its length tells the design.
+    env = make_env("cartpole", design=[[d[0]] for d in designs], num_envs=3)
+    rewards = env.rollout(1)["next", "reward"].squeeze()
+    per_step = torch.tensor([math.exp(-((d[0] - 1.425) / 1.0) ** 2) for d in designs])
+    torch.testing.assert_close(rewards, per_step)
+    assert results[1].score > results[0].score and results[1].score > results[2].score
+
+
+def test_train_many_needs_the_shared_upn():
+    with pytest.raises(ValueError, match="per_design.*one design at a time, got 2"):
+        trainer("per_design").train_many([(0.5,), (1.0,)], steps=256)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import subprocess
@@ -41,10 +42,10 @@ def fmt_design(design: dict) -> str:
     return ", ".join(f"{k}={v:.3f}" for k, v in design.items())
 
 
-def markdown(results: list[dict], machine: str) -> str:
+def markdown(results: list[dict], machine: str, command: str) -> str:
     lines = ["# Classic control at the paper budget", "", f"Machine: {machine}.", "",
-             "Produced by `python benchmarks/classic_control.py`; each row is one "
-             "`python -m ecode.train env=<env> scheduler=<scheduler> seed=<seed>` run "
+             f"Produced by `{command}`; each row is one run of the command in its `command` field of the JSON, "
+             "`python -m ecode.train env=<env> scheduler=<scheduler> seed=<seed> [overrides]` "
              "(final return: 10 deterministic episodes of the best design).", ""]
     for env in dict.fromkeys(r["env"] for r in results):
         rows = [r for r in results if r["env"] == env]
@@ -74,7 +75,9 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*", help="extra Hydra overrides for every run")
     args = parser.parse_args()
 
-    machine = f"{platform.processor() or platform.machine()}, {platform.system()}, Python {platform.python_version()}"
+    machine = (f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, {platform.system()}, "
+               f"Python {platform.python_version()}, one torch thread")
+    command = " ".join(["python", "benchmarks/classic_control.py", *sys.argv[1:]])
     results = []
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -83,8 +86,9 @@ def main() -> None:
             for seed in args.seeds:
                 results.append(run_one(env, scheduler, seed, args.overrides))
                 # Write after every run, so a long benchmark keeps what finished.
-                out.with_suffix(".json").write_text(json.dumps({"machine": machine, "runs": results}, indent=2) + "\n")
-                out.with_suffix(".md").write_text(markdown(results, machine) + "\n")
+                out.with_suffix(".json").write_text(
+                    json.dumps({"machine": machine, "command": command, "runs": results}, indent=2) + "\n")
+                out.with_suffix(".md").write_text(markdown(results, machine, command) + "\n")
 
 
 if __name__ == "__main__":

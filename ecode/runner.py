@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import json
+import logging
 import math
 import random
 import statistics
@@ -30,6 +31,8 @@ from tqdm import tqdm
 from ecode.envs import get_design_space, make_env
 from ecode.schedulers import steps_per_unit
 from ecode.upn import PPOConfig, PPOTrainer
+
+log = logging.getLogger("ecode")
 
 
 def seed_everything(seed: int) -> None:
@@ -102,7 +105,11 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
                     "num_envs": result.num_envs,
                     "wall_time_s": round(result.wall_time_s, 4),
                     "update_time_s": round(result.update_time_s, 4),
+                    "failed": result.failed,
+                    "error": result.error,
                 }
+                if result.failed:
+                    log.warning("trial %d failed and is scored -inf: %s", trial.trial_id, result.error)
                 journal.write(json.dumps(record) + "\n")
                 journal.flush()
                 if logger is not None:

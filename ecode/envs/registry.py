@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import NamedTuple
 
 from torchrl.envs import EnvBase, TransformedEnv
@@ -12,8 +13,17 @@ from ecode.envs.acrobot import AcrobotEnv
 from ecode.envs.cartpole import CartPoleEnv
 from ecode.envs.conditioning import DesignConditioning
 from ecode.envs.design_space import DesignSpace
+from ecode.envs.mujoco.env import MujocoDesignEnv
+from ecode.envs.mujoco.robot import BUNDLED_ROBOTS, RobotSpec, load_robot
 
-__all__ = ["EnvEntry", "env_names", "get_design_space", "make_env", "register_env"]
+__all__ = [
+    "EnvEntry",
+    "env_names",
+    "get_design_space",
+    "make_env",
+    "register_env",
+    "robot_factory",
+]
 
 
 class EnvEntry(NamedTuple):
@@ -31,10 +41,22 @@ class EnvEntry(NamedTuple):
     design_space: DesignSpace
 
 
-#: Every env name known to :func:`make_env`. Add entries with :func:`register_env`.
+def robot_factory(robot: RobotSpec) -> Callable[..., MujocoDesignEnv]:
+    """The env factory of a MuJoCo robot: ``partial(MujocoDesignEnv, robot)``."""
+    return partial(MujocoDesignEnv, robot)
+
+
+def _robot_entry(name: str) -> EnvEntry:
+    robot = load_robot(name)
+    return EnvEntry(robot_factory(robot), robot.design_space)
+
+
+#: Every env name known to :func:`make_env`. Add entries with :func:`register_env`
+#: (or :func:`ecode.envs.mujoco.register_robot` for a MuJoCo robot YAML).
 ENVS: dict[str, EnvEntry] = {
     "acrobot": EnvEntry(AcrobotEnv, AcrobotEnv.design_space),
     "cartpole": EnvEntry(CartPoleEnv, CartPoleEnv.design_space),
+    **{name: _robot_entry(name) for name in BUNDLED_ROBOTS},
 }
 
 
@@ -117,7 +139,9 @@ def make_env(
         seed (int, optional): seed of the base env.
         device (torch.device or str): device of the env.
         **env_kwargs: forwarded to the env factory (e.g. ``shaped=False`` or
-            ``max_episode_steps=200`` for cartpole).
+            ``max_episode_steps=200`` for cartpole; for the MuJoCo robots,
+            :class:`~ecode.envs.mujoco.MujocoDesignEnv`'s keyword arguments
+            and the gymnasium env class's kwargs).
 
     Examples:
         >>> env = make_env("cartpole", design=[1.0], num_envs=4, seed=0)

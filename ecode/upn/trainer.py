@@ -8,6 +8,7 @@ design) and the per-trial bookkeeping (score, steps, episodes).
 """
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -20,6 +21,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from ecode.envs.failure import DesignFailure
 from ecode.upn.config import POLICY_MODES, PPOConfig
 from ecode.upn.networks import make_upn
 
@@ -33,7 +35,9 @@ class TrialResult:
     ``score`` is the mean of ``episode_returns`` (the last completed training
     episodes, or the deterministic evaluation episodes when ``ppo.score=eval``);
     when no episode finished inside the trial it is the mean return of the
-    episodes still running at its end, and ``episodes`` is 0.
+    episodes still running at its end, and ``episodes`` is 0. A trial whose
+    design could not be simulated (:class:`~ecode.envs.DesignFailure`) has
+    ``failed=True``, the reason in ``error`` and ``score=-inf``.
 
     Examples:
         >>> result = TrialResult(score=9.5, steps=512, episodes=2, episode_returns=[9.0, 10.0],
@@ -51,6 +55,8 @@ class TrialResult:
     wall_time_s: float
     update_time_s: float = 0.0
     losses: dict[str, float] = field(default_factory=dict)
+    failed: bool = False
+    error: str | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -223,7 +229,11 @@ class PPOTrainer:
         k = len(designs)
         iterations, num_envs, rollout_length = self.plan(int(steps))
         policy = self.policy(designs[0], keys[0])
-        env = self._make_env(torch.tensor(designs).repeat_interleave(num_envs, dim=0), k * num_envs)
+        returns: list[list[float]] = [[] for _ in designs]
+        try:
+            env = self._make_env(torch.tensor(designs).repeat_interleave(num_envs, dim=0), k * num_envs)
+        except DesignFailure as failure:
+            return self._recover(failure, designs, keys, steps, 0, num_envs, returns, start)
         frames_per_batch = k * num_envs * rollout_length
         collector = Collector(
             env,
@@ -234,18 +244,28 @@ class PPOTrainer:
             trust_policy=True,
             track_traj_ids=False,  # unused here, and ~20% of the collector's per-step cost
         )
-        returns: list[list[float]] = [[] for _ in designs]
         losses: dict[str, float] = {}
         update_time = 0.0
-        for data in collector:
-            groups = data.view(k, num_envs, rollout_length)
-            for j in range(k):
-                returns[j].extend(_finished_returns(groups[j]))
-            tick = time.perf_counter()
-            losses = self._update(policy, data)
-            update_time += time.perf_counter() - tick
-        collector.shutdown()
-        env.close()
+        done_iterations = 0
+        failure = None
+        try:
+            for data in collector:
+                groups = data.view(k, num_envs, rollout_length)
+                for j in range(k):
+                    returns[j].extend(_finished_returns(groups[j]))
+                tick = time.perf_counter()
+                losses = self._update(policy, data)
+                update_time += time.perf_counter() - tick
+                done_iterations += 1
+        except DesignFailure as err:
+            failure = err
+        finally:
+            collector.shutdown()
+            env.close()
+        if failure is not None:
+            # The batch being collected is lost; count it in full against each trial.
+            consumed = (done_iterations + 1) * num_envs * rollout_length
+            return self._recover(failure, designs, keys, steps, consumed, num_envs, returns, start)
         results = []
         for j, design in enumerate(designs):
             used = iterations * num_envs * rollout_length
@@ -268,6 +288,49 @@ class PPOTrainer:
         wall = (time.perf_counter() - start) / k
         for result in results:
             result.wall_time_s = wall
+        return results
+
+    def _recover(self, failure, designs, keys, steps, consumed, num_envs, returns, start) -> list[TrialResult]:
+        """Results of a :meth:`train_many` call that a :class:`DesignFailure` cut short.
+
+        The design that failed (known from the failing sub-env) is scored as a
+        failure, with the steps it consumed. The others go on with what is left of
+        their steps: together when the failing design is known, one at a time
+        otherwise (so a failure that recurs is pinned on the right design).
+        """
+        k = len(designs)
+        failed = {failure.sub_env // num_envs} if k > 1 and failure.sub_env is not None else set()
+        if k == 1:
+            failed = {0}
+        survivors = [j for j in range(k) if j not in failed]
+        remaining = int(steps) - consumed
+        retried: dict[int, TrialResult] = {}
+        if survivors and remaining >= self.min_trial_steps:
+            groups = [survivors] if failed else [[j] for j in survivors]
+            for group in groups:
+                again = self.train_many([designs[j] for j in group], remaining, [keys[j] for j in group])
+                retried.update(zip(group, again))
+        wall = (time.perf_counter() - start) / k
+        results = []
+        for j in range(k):
+            if j in failed:
+                results.append(TrialResult(score=-math.inf, steps=consumed, episodes=len(returns[j]),
+                                           episode_returns=[], iterations=0, num_envs=num_envs,
+                                           wall_time_s=wall, failed=True, error=str(failure)))
+                continue
+            later = retried.get(j)
+            scored = (returns[j] + (later.episode_returns if later else []))[-self.config.score_episodes:]
+            results.append(TrialResult(
+                score=float(sum(scored) / len(scored)) if scored else -math.inf,
+                steps=consumed + (later.steps if later else 0),
+                episodes=len(returns[j]) + (later.episodes if later else 0),
+                episode_returns=scored,
+                iterations=later.iterations if later else 0,
+                num_envs=num_envs,
+                wall_time_s=wall + (later.wall_time_s if later else 0.0),
+                failed=later.failed if later else not scored,
+                error=(later.error if later else None) or (None if scored else f"cut short: {failure}"),
+            ))
         return results
 
     def _update(self, policy: _Policy, data: TensorDictBase) -> dict[str, float]:

@@ -3,8 +3,10 @@ import math
 
 import pytest
 import torch
+from torchrl.envs import Transform
 
 from ecode.envs import make_env
+from ecode.envs.failure import DesignFailure
 from ecode.upn import PPOConfig, PPOTrainer
 
 TINY = dict(num_envs=4, frames_per_batch=128, min_steps_per_env=64, minibatch_size=64, epochs=2)
@@ -125,3 +127,38 @@ def test_train_many_gives_each_design_what_train_would_give_it():
 def test_train_many_needs_the_shared_upn():
     with pytest.raises(ValueError, match="per_design.*one design at a time, got 2"):
         trainer("per_design").train_many([(0.5,), (1.0,)], steps=256)
+
+
+class _ExplodeLongPoles(Transform):
+    """Fault injection: from the 3rd step on, a sub-env whose pole is longer than 2.5 'explodes'."""
+
+    def __init__(self):
+        super().__init__()
+        self.steps = 0
+
+    def _step(self, tensordict, next_tensordict):
+        self.steps += 1
+        design = self.parent.base_env.design[:, 0]
+        bad = (design > 2.5).nonzero().flatten()
+        if self.steps >= 3 and len(bad):
+            raise DesignFailure("cartpole", (float(design[bad[0]]),), "forced explosion", sub_env=int(bad[0]))
+        return next_tensordict
+
+
+def _exploding_cartpole(**kwargs):
+    env = make_env("cartpole", **kwargs)
+    env.append_transform(_ExplodeLongPoles())
+    return env
+
+
+def test_an_exploding_design_is_a_scored_failure_and_the_others_go_on():
+    t = PPOTrainer(_exploding_cartpole, PPOConfig(**TINY), seed=0)
+    lone = t.train((2.9,), steps=1000)
+    assert lone.failed and lone.score == -math.inf and "forced explosion" in lone.error
+    assert 0 < lone.steps <= 1000
+    results = t.train_many([(0.5,), (2.9,), (1.4,)], steps=1000)
+    assert [r.failed for r in results] == [False, True, False]
+    assert results[1].score == -math.inf
+    for r in (results[0], results[2]):
+        assert math.isfinite(r.score) and r.episodes > 0
+        assert 950 <= r.steps <= 1000  # the lost batch is counted, the rest of the trial is trained

@@ -1,0 +1,32 @@
+"""MuJoCo locomotion robots whose body is the design (Hopper, Walker2d, Ant, Humanoid).
+
+A robot is defined by a YAML file (:class:`RobotSpec`, see ``robots/``);
+:func:`morph_design` edits the base MJCF with ``mujoco.MjSpec`` and compiles
+the model of one design; :class:`MujocoDesignEnv` runs gymnasium's v5 env
+classes on those models, one design per sub-env, as a TorchRL env.
+"""
+
+from ecode.envs.mujoco.env import MujocoDesignEnv
+from ecode.envs.mujoco.export import export_design_xml
+from ecode.envs.mujoco.morph import MorphedDesign, morph_design
+from ecode.envs.mujoco.robot import (
+    BUNDLED_ROBOTS,
+    MorphParameter,
+    RobotSpec,
+    load_robot,
+    register_robot,
+    robot_names,
+)
+
+__all__ = [
+    "BUNDLED_ROBOTS",
+    "MorphParameter",
+    "MorphedDesign",
+    "MujocoDesignEnv",
+    "RobotSpec",
+    "export_design_xml",
+    "load_robot",
+    "morph_design",
+    "register_robot",
+    "robot_names",
+]

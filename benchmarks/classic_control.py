@@ -1,4 +1,4 @@
-"""CartPole and Acrobot at the paper budget: 3 seeds x 3 schedulers, through the CLI.
+"""Co-design runs at the paper budget through the CLI (default: CartPole and Acrobot, 3 seeds x 3 schedulers).
 
 Usage:
     python benchmarks/classic_control.py [--envs cartpole acrobot] [--seeds 0 1 2]
@@ -23,6 +23,8 @@ import sys
 import time
 from pathlib import Path
 
+from ecode.envs import get_design_space
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -34,6 +36,7 @@ def run_one(env: str, scheduler: str, seed: int, extra: list[str]) -> dict:
     subprocess.run(command, cwd=ROOT, check=True)
     summary = json.loads((run_dir / "summary.json").read_text())
     summary["process_wall_time_s"] = round(time.perf_counter() - start, 2)
+    summary["default_design"] = get_design_space(env).as_dict(get_design_space(env).default)
     summary["command"] = " ".join(["python", "-m", "ecode.train", *command[3:7], *extra])
     return summary
 
@@ -43,7 +46,8 @@ def fmt_design(design: dict) -> str:
 
 
 def markdown(results: list[dict], machine: str, command: str) -> str:
-    lines = ["# Classic control at the paper budget", "", f"Machine: {machine}.", "",
+    envs = ", ".join(dict.fromkeys(r["env"] for r in results))
+    lines = [f"# {envs} at the paper budget", "", f"Machine: {machine}.", "",
              f"Produced by `{command}`; each row is one run of the command in its `command` field of the JSON, "
              "`python -m ecode.train env=<env> scheduler=<scheduler> seed=<seed> [overrides]` "
              "(final return: 10 deterministic episodes of the best design).", ""]
@@ -63,6 +67,13 @@ def markdown(results: list[dict], machine: str, command: str) -> str:
             lines.append(f"| {scheduler} | {len(finals)} | {statistics.fmean(finals):.1f} ± {spread:.1f} | "
                          f"{statistics.fmean(walls):.1f} |")
         lines.append("")
+        defaults = rows[0].get("default_design")
+        if defaults:
+            lines += ["| parameter | default | " + " | ".join(f"{r['scheduler']} seed {r['seed']}" for r in rows) + " |",
+                      "|---|---|" + "---|" * len(rows)]
+            for name, value in defaults.items():
+                lines.append(f"| {name} | {value:.3f} | " + " | ".join(f"{r['best_design'][name]:.3f}" for r in rows) + " |")
+            lines.append("")
     return "\n".join(lines)
 
 

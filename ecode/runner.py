@@ -7,6 +7,7 @@ the best design and writes the run's results:
 * ``trials.jsonl`` — one line per trial (bracket, rung, design, steps, score, wall time);
 * ``summary.json`` — the run's outcome (best design, final return, budget used);
 * ``best_design.json`` — the best design, name -> value in its own units;
+* ``best_design.xml`` — for MuJoCo robots, the best design's compiled model (MJCF);
 * ``policy.pt`` — the final policy bank (trainer state);
 * ``logs/`` — per-trial metrics through a TorchRL logger (CSV by default).
 """
@@ -28,7 +29,8 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
-from ecode.envs import get_design_space, make_env
+from ecode.envs import DesignFailure, export_design_xml, get_design_space, make_env
+from ecode.envs.mujoco import robot_names
 from ecode.schedulers import steps_per_unit
 from ecode.upn import PPOConfig, PPOTrainer
 
@@ -86,6 +88,7 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     together = bool(cfg.concurrent_trials) and trainer.policy_mode == "shared"
     env_steps = 0
     n_trials = 0
+    n_failed = 0
     budget = int(cfg.budget.total_steps)
     with open(run_dir / "trials.jsonl", "w") as journal, tqdm(
         total=budget, unit="step", unit_scale=True, disable=not cfg.progress, desc=f"{cfg.env.name}/{cfg.scheduler.name}"
@@ -109,6 +112,7 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
                     "error": result.error,
                 }
                 if result.failed:
+                    n_failed += 1
                     log.warning("trial %d failed and is scored -inf: %s", trial.trial_id, result.error)
                 journal.write(json.dumps(record) + "\n")
                 journal.flush()
@@ -121,8 +125,15 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
                 bar.set_postfix(trials=n_trials, bracket=trial.bracket, rung=trial.rung, best=f"{scheduler.best()[1]:.1f}")
 
     best_trial, best_score = scheduler.best()
-    final = trainer.evaluate(best_trial.design, int(cfg.final_eval_episodes), key=best_trial.config_id)
     best_design = space.as_dict(best_trial.design)
+    final_error = None
+    try:
+        final = trainer.evaluate(best_trial.design, int(cfg.final_eval_episodes), key=best_trial.config_id)
+    except DesignFailure as failure:  # every design failed: the search ran, its best cannot be shown
+        final, final_error = [], str(failure)
+        log.warning("the final evaluation of the best design failed: %s", failure)
+    if cfg.env.name in robot_names():
+        export_design_xml(cfg.env.name, best_trial.design, run_dir / "best_design.xml")
     summary = {
         "env": cfg.env.name,
         "scheduler": cfg.scheduler.name,
@@ -131,9 +142,11 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
         "best_design": best_design,
         "best_score": _finite(best_score),
         "best_trial": best_trial.trial_id,
-        "final_return_mean": statistics.fmean(final),
-        "final_return_std": statistics.pstdev(final),
+        "final_return_mean": statistics.fmean(final) if final else None,
+        "final_return_std": statistics.pstdev(final) if final else None,
         "final_returns": final,
+        "final_error": final_error,
+        "n_failed_trials": n_failed,
         "env_steps": env_steps,
         "budget_steps": budget,
         "steps_per_unit": spu,

@@ -27,10 +27,13 @@ def main(cfg: DictConfig) -> dict:
     except ValueError as error:  # bad input: one line, no traceback
         print(f"ecode: error: {error}", file=sys.stderr)
         sys.exit(2)
+    nan = float("nan")
     log.info(
         "best design %s score %.2f | final return %.2f ± %.2f | %d env steps in %.1f s -> %s",
-        summary["best_design"], summary["best_score"] or float("nan"), summary["final_return_mean"],
-        summary["final_return_std"], summary["env_steps"], summary["wall_time_s"], run_dir,
+        summary["best_design"], nan if summary["best_score"] is None else summary["best_score"],
+        nan if summary["final_return_mean"] is None else summary["final_return_mean"],
+        nan if summary["final_return_std"] is None else summary["final_return_std"],
+        summary["env_steps"], summary["wall_time_s"], run_dir,
     )
     return summary
 

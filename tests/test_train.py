@@ -79,3 +79,32 @@ def test_same_seed_same_search(tmp_path):
         runs.append([{k: v for k, v in json.loads(line).items() if not k.endswith("time_s")}
                      for line in (tmp_path / name / "trials.jsonl").read_text().splitlines()])
     assert runs[0] == runs[1]
+
+
+MUJOCO = ["hopper", "walker2d", "ant", "ant_broken", "humanoid", "max_humanoid"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env", MUJOCO)
+@pytest.mark.parametrize("scheduler", ["random_search", "hyperband", "ecode"])
+def test_cli_mujoco(tmp_path, env, scheduler):
+    import mujoco
+
+    out = cli(f"env={env}", f"scheduler={scheduler}", f"hydra.run.dir={tmp_path}", *TINY)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["env"] == env and summary["n_failed_trials"] == 0
+    assert 0.95 * 1600 <= summary["env_steps"] <= 1600
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "best_design.xml"))
+    assert model.nu > 0
+
+
+@pytest.mark.slow
+def test_cli_survives_designs_that_explode(tmp_path):
+    out = cli("env=hopper", "+env.kwargs.explode_at_step=3", f"hydra.run.dir={tmp_path}", *TINY)
+    assert out.returncode == 0, out.stderr
+    trials = [json.loads(line) for line in (tmp_path / "trials.jsonl").read_text().splitlines()]
+    assert len(trials) == 6 and all(t["failed"] and t["score"] is None for t in trials)
+    assert all("explo" in t["error"] or "NaN" in t["error"] or "non-finite" in t["error"] for t in trials), trials[0]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["n_failed_trials"] == 6 and summary["final_return_mean"] is None and summary["final_error"]

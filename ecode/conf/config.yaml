@@ -3,7 +3,7 @@
 defaults:
   - env: cartpole
   - scheduler: ecode
-  - ppo: default
+  - ppo: ${env}          # conf/ppo/<env>.yaml: PPO settings suited to the env (override with ppo=default)
   - _self_
 
 seed: 0

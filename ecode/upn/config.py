@@ -37,6 +37,8 @@ class PPOConfig:
     critic_coeff: float = 0.5
     max_grad_norm: float = 0.5
     hidden_sizes: list[int] = field(default_factory=lambda: [64, 64, 64])
+    normalize_observations: bool = False
+    reward_scale: float = 1.0
     score: str = "train"
     score_episodes: int = 10
     eval_episodes: int = 10
@@ -53,6 +55,8 @@ class PPOConfig:
                              "must be null (= the env's episode limit) or an integer >= 1")
         if self.score not in SCORE_MODES:
             raise ValueError(f"ppo.score={self.score!r} is invalid: choose from {', '.join(SCORE_MODES)}")
+        if not self.reward_scale > 0:
+            raise ValueError(f"ppo.reward_scale={self.reward_scale!r} is invalid: must be > 0")
         if not self.lr > 0:
             raise ValueError(f"ppo.lr={self.lr!r} is invalid: must be > 0")
         self.hidden_sizes = [int(h) for h in self.hidden_sizes]

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
+from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictModuleBase, TensorDictSequential
 from torch import nn
 from torchrl.data import Categorical as CategoricalSpec
 from torchrl.data import OneHot, TensorSpec
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+
+from ecode.upn.normalization import RunningNorm
 from torch.distributions import Categorical
 
 IN_KEYS = ("observation", "design")
@@ -30,7 +32,8 @@ def make_upn(
     hidden_sizes: Sequence[int] = (64, 64, 64),
     activation: type[nn.Module] = nn.Tanh,
     in_keys: Sequence[str] = IN_KEYS,
-) -> tuple[ProbabilisticActor, ValueOperator]:
+    normalize_observations: bool = False,
+) -> tuple[ProbabilisticActor, TensorDictModuleBase]:
     """Build the UPN actor and critic for an env's specs.
 
     The actor is categorical for a discrete action spec (``Categorical`` or
@@ -44,6 +47,8 @@ def make_upn(
         hidden_sizes: widths of the hidden layers.
         activation: activation class between layers.
         in_keys: observation keys the networks read, concatenated in this order.
+        normalize_observations: put a :class:`~ecode.upn.normalization.RunningNorm`
+            (shared by actor and critic) on ``in_keys[0]``; the trainer updates it.
 
     Returns:
         ``(actor, critic)``: a ``ProbabilisticActor`` writing ``"action"`` and
@@ -59,6 +64,17 @@ def make_upn(
     """
     in_keys = list(in_keys)
     in_features = _feature_dim(observation_spec, in_keys)
+    norm = None
+    if normalize_observations:
+        norm = TensorDictModule(
+            RunningNorm(observation_spec[in_keys[0]].shape[-1]),
+            in_keys=[in_keys[0]],
+            out_keys=[f"{in_keys[0]}_normalized"],
+        )
+        in_keys = [f"{in_keys[0]}_normalized", *in_keys[1:]]
+
+    def with_norm(module: TensorDictModuleBase) -> TensorDictModuleBase:
+        return module if norm is None else TensorDictSequential(norm, module)
     num_cells = list(hidden_sizes)
 
     def mlp(out_features: int) -> MLP:
@@ -73,7 +89,7 @@ def make_upn(
         n_actions = action_spec.space.n
         logits = TensorDictModule(mlp(n_actions), in_keys=in_keys, out_keys=["logits"])
         actor = ProbabilisticActor(
-            logits,
+            with_norm(logits),
             in_keys=["logits"],
             spec=action_spec,
             distribution_class=Categorical,
@@ -88,14 +104,14 @@ def make_upn(
             TensorDictModule(NormalParamExtractor(), in_keys=["params"], out_keys=["loc", "scale"]),
         )
         actor = ProbabilisticActor(
-            params,
+            with_norm(params),
             in_keys=["loc", "scale"],
             spec=action_spec,
             distribution_class=TanhNormal,
             distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high},
             return_log_prob=True,
         )
-    critic = ValueOperator(mlp(1), in_keys=in_keys)
+    critic = with_norm(ValueOperator(mlp(1), in_keys=in_keys))
     _init_output_layers(actor, critic)
     return actor, critic
 

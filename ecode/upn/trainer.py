@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field
 import torch
 from tensordict import TensorDictBase
 from torchrl.collectors import Collector
-from torchrl.envs import EnvBase, RewardSum, TransformedEnv
+from torchrl.envs import EnvBase, RewardScaling, RewardSum, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
@@ -24,6 +24,7 @@ from torchrl.objectives.value import GAE
 from ecode.envs.failure import DesignFailure
 from ecode.upn.config import POLICY_MODES, PPOConfig
 from ecode.upn.networks import make_upn
+from ecode.upn.normalization import RunningNorm
 
 SHARED_KEY = "shared"
 
@@ -79,6 +80,13 @@ class _Policy:
             normalize_advantage=True,
         )
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.lr, foreach=True)
+        norms = [m for m in actor.modules() if isinstance(m, RunningNorm)]
+        self.obs_norm = norms[0] if norms else None
+
+    def observe(self, data: TensorDictBase) -> None:
+        """Update the observation statistics with a collected batch."""
+        if self.obs_norm is not None:
+            self.obs_norm.update(data["observation"])
 
     def state_dict(self) -> dict:
         return {
@@ -152,7 +160,8 @@ class PPOTrainer:
             # many policies exist, not on the global RNG stream.
             generator_state = torch.random.get_rng_state()
             torch.manual_seed(self.seed * 7919 + len(self._policies))
-            actor, critic = make_upn(*self._specs, hidden_sizes=self.config.hidden_sizes)
+            actor, critic = make_upn(*self._specs, hidden_sizes=self.config.hidden_sizes,
+                                     normalize_observations=self.config.normalize_observations)
             torch.random.set_rng_state(generator_state)
             self._policies[key] = _Policy(actor, critic, self.config)
         return self._policies[key]
@@ -160,7 +169,9 @@ class PPOTrainer:
     def _make_env(self, design, num_envs: int) -> TransformedEnv:
         self.trials_run += 1
         env = self.env_fn(design=design, num_envs=num_envs, seed=self.seed * 1_000_003 + self.trials_run)
-        env.append_transform(RewardSum())
+        env.append_transform(RewardSum())  # episode returns of the env's own reward, for scores
+        if self.config.reward_scale != 1.0:
+            env.append_transform(RewardScaling(loc=0.0, scale=self.config.reward_scale))  # what PPO learns from
         return env
 
     # -- training ---------------------------------------------------------------
@@ -255,6 +266,7 @@ class PPOTrainer:
                     returns[j].extend(_finished_returns(groups[j]))
                 tick = time.perf_counter()
                 losses = self._update(policy, data)
+                policy.observe(data)
                 update_time += time.perf_counter() - tick
                 done_iterations += 1
         except DesignFailure as err:
@@ -370,7 +382,8 @@ class PPOTrainer:
             for _ in range(self.max_episode_steps):
                 td = env.step(policy.actor(td))
                 steps += int(running.sum())
-                total += td["next", "reward"].reshape(episodes) * running
+                # episode_reward sums the env's own reward (before any reward_scale)
+                total = torch.where(running, td["next", "episode_reward"].reshape(episodes), total)
                 running &= ~td["next", "done"].reshape(episodes)
                 if not running.any():
                     break

@@ -1,0 +1,5 @@
+# Ant-v5 with the 12 link extents (hip, upper, lower of each leg) in [0.1, 0.5].
+# Design space: ecode/envs/mujoco/robots/ant.yaml.
+name: ant
+budget_steps: 2_840_000
+kwargs: {}

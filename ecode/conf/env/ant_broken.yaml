@@ -1,0 +1,5 @@
+# Ant-v5 with the front-left leg's lower link removed; its 11 other link extents in [0.1, 0.5].
+# Design space: ecode/envs/mujoco/robots/ant_broken.yaml.
+name: ant_broken
+budget_steps: 2_840_000
+kwargs: {}

@@ -1,0 +1,5 @@
+# Hopper-v5 with designable leg (shin) and foot lengths, scale factors in [0.25, 4].
+# Design space: ecode/envs/mujoco/robots/hopper.yaml.
+name: hopper
+budget_steps: 2_130_000
+kwargs: {}

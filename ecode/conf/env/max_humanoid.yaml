@@ -1,0 +1,5 @@
+# Humanoid-v5 with length and radius of thigh, shin, upper and lower arm on both sides (16), scale in [0.5, 1.5].
+# Design space: ecode/envs/mujoco/robots/max_humanoid.yaml.
+name: max_humanoid
+budget_steps: 10_200_000
+kwargs: {}

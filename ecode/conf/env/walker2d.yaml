@@ -1,0 +1,5 @@
+# Walker2d-v5 with 7 designable part lengths (torso; thigh, leg, foot of each side), scale factors in [0.8, 1.2].
+# Design space: ecode/envs/mujoco/robots/walker2d.yaml.
+name: walker2d
+budget_steps: 2_130_000
+kwargs: {}

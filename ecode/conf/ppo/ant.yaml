@@ -1,0 +1,4 @@
+# PPO settings for ant.
+defaults:
+  - mujoco
+  - _self_

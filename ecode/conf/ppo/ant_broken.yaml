@@ -1,0 +1,4 @@
+# PPO settings for ant_broken.
+defaults:
+  - mujoco
+  - _self_

@@ -1,0 +1,4 @@
+# PPO settings for hopper.
+defaults:
+  - mujoco
+  - _self_

@@ -1,0 +1,4 @@
+# PPO settings for humanoid.
+defaults:
+  - mujoco
+  - _self_

@@ -1,0 +1,4 @@
+# PPO settings for max_humanoid.
+defaults:
+  - mujoco
+  - _self_

@@ -1,0 +1,13 @@
+# PPO settings shared by the MuJoCo locomotion envs (continuous actions, TanhNormal policy).
+defaults:
+  - default
+  - _self_
+num_envs: 16
+frames_per_batch: 2048
+min_steps_per_env: null        # = the env's 1000-step episode limit
+epochs: 10
+minibatch_size: 256
+lr: 3.0e-4
+entropy_coeff: 0.0
+normalize_observations: true   # running mean/std inside the UPN, saved with it
+reward_scale: 0.1              # PPO learns from reward * 0.1; scores and returns stay in env units

@@ -1,0 +1,4 @@
+# PPO settings for walker2d.
+defaults:
+  - mujoco
+  - _self_

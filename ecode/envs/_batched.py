@@ -16,7 +16,13 @@ from torchrl.envs import EnvBase
 
 from ecode.envs.design_space import DesignSpace
 
-__all__ = ["DesignEnvBase", "check_num_envs", "resolve_design_update"]
+__all__ = ["DesignEnvBase", "check_num_envs", "episode_done_spec", "resolve_design_update"]
+
+
+def episode_done_spec(batch_size, device) -> Composite:
+    """The ``done`` / ``terminated`` / ``truncated`` spec of a batched episodic env."""
+    flag = lambda: Categorical(2, shape=(*batch_size, 1), dtype=torch.bool, device=device)  # noqa: E731
+    return Composite(done=flag(), terminated=flag(), truncated=flag(), shape=batch_size)
 
 
 def check_num_envs(num_envs) -> int:
@@ -151,12 +157,7 @@ class DesignEnvBase(EnvBase):
             self.num_actions, shape=n, dtype=torch.int64, device=dev
         )
         self.reward_spec = Unbounded(shape=(*n, 1), dtype=torch.float32, device=dev)
-        self.done_spec = Composite(
-            done=Categorical(2, shape=(*n, 1), dtype=torch.bool, device=dev),
-            terminated=Categorical(2, shape=(*n, 1), dtype=torch.bool, device=dev),
-            truncated=Categorical(2, shape=(*n, 1), dtype=torch.bool, device=dev),
-            shape=n,
-        )
+        self.done_spec = episode_done_spec(n, dev)
 
     # ------------------------------------------------------------------ design
     @property

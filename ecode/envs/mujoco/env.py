@@ -10,10 +10,10 @@ import numpy as np
 import torch
 from gymnasium.utils import seeding
 from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from ecode.envs._batched import check_num_envs, resolve_design_update
+from ecode.envs._batched import check_num_envs, episode_done_spec, resolve_design_update
 from ecode.envs.failure import DesignFailure
 from ecode.envs.mujoco.gym_env import make_gym_env
 from ecode.envs.mujoco.morph import MorphedDesign, morph_design
@@ -198,12 +198,7 @@ class MujocoDesignEnv(EnvBase):
             low=low.clone(), high=high.clone(), shape=(*n, *space.shape), dtype=torch.float32, device=dev
         )
         self.reward_spec = Unbounded(shape=(*n, 1), dtype=torch.float32, device=dev)
-        self.done_spec = Composite(
-            done=Categorical(2, shape=(*n, 1), dtype=torch.bool, device=dev),
-            terminated=Categorical(2, shape=(*n, 1), dtype=torch.bool, device=dev),
-            truncated=Categorical(2, shape=(*n, 1), dtype=torch.bool, device=dev),
-            shape=n,
-        )
+        self.done_spec = episode_done_spec(n, dev)
 
     # ------------------------------------------------------------------ design
     @property

@@ -1,0 +1,185 @@
+"""Env-step throughput of ecode against the physics limit and against Stable-Baselines3.
+
+Usage:
+    python benchmarks/throughput.py [--envs cartpole hopper walker2d ant humanoid]
+                                    [--backend gymnasium] [--steps 20000]
+                                    [--out benchmarks/results/throughput]
+
+For each env, in one run on this machine, it measures (env steps per second):
+
+* ``physics_1core`` / ``physics_2cores``: raw MuJoCo ``mj_step`` (``nstep=frame_skip``) on the
+  default model, one process / two processes (MuJoCo envs only);
+* ``gymnasium``: ``gymnasium.make(<id>).step`` with random actions (one env);
+* ``collect``: a TorchRL ``Collector`` over ``make_env`` with the UPN actor (``ppo.num_envs`` envs);
+* ``ppo``: ecode's end-to-end PPO (``PPOTrainer.train``: collection and updates) with the env's
+  ``conf/ppo/<env>.yaml`` settings;
+* ``sb3_ppo``: Stable-Baselines3 PPO (MlpPolicy, 1 env, its defaults), if installed
+  (``pip install -e ".[bench]"``); skipped otherwise.
+
+Writes ``<out>.json`` and ``<out>.md`` with the ratios ecode/SB3 and ecode/physics.
+"""
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import multiprocessing as mp
+import os
+import platform
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+from torchrl.collectors import Collector
+
+from ecode.envs import get_design_space, make_env
+from ecode.upn import PPOConfig, PPOTrainer, make_upn
+
+ROOT = Path(__file__).resolve().parents[1]
+GYM_IDS = {"cartpole": "CartPole-v1", "acrobot": "Acrobot-v1", "hopper": "Hopper-v5", "walker2d": "Walker2d-v5",
+           "ant": "Ant-v5", "humanoid": "Humanoid-v5"}
+
+
+def ppo_config(env: str) -> PPOConfig:
+    """The env's PPO settings, as `python -m ecode.train env=<env>` composes them."""
+    conf = ROOT / "ecode" / "conf" / "ppo"
+    merged = OmegaConf.create()
+    for name in ("default", "mujoco" if env not in ("cartpole", "acrobot") else None, env):
+        if name:
+            part = OmegaConf.load(conf / f"{name}.yaml")
+            part.pop("defaults", None)
+            merged = OmegaConf.merge(merged, part)
+    return PPOConfig(**OmegaConf.to_container(merged))
+
+
+def _physics_worker(gym_id: str, steps: int, queue) -> None:
+    torch.set_num_threads(1)
+    import mujoco
+
+    env = gym.make(gym_id).unwrapped
+    model, data = env.model, env.data
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.4, 0.4, size=(1000, model.nu))
+    start = time.perf_counter()
+    for i in range(steps):
+        data.ctrl[:] = actions[i % 1000]
+        mujoco.mj_step(model, data, nstep=env.frame_skip)
+        if i % 1000 == 999:
+            mujoco.mj_resetData(model, data)
+    queue.put(steps / (time.perf_counter() - start))
+
+
+def physics_rate(gym_id: str, steps: int, processes: int) -> float:
+    ctx = mp.get_context("fork")
+    queue = ctx.Queue()
+    workers = [ctx.Process(target=_physics_worker, args=(gym_id, steps, queue)) for _ in range(processes)]
+    for w in workers:
+        w.start()
+    rates = [queue.get() for _ in workers]
+    for w in workers:
+        w.join()
+    return float(sum(rates))
+
+
+def gymnasium_rate(gym_id: str, steps: int) -> float:
+    env = gym.make(gym_id)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def collect_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict) -> float:
+    env = make_env(env_name, num_envs=cfg.num_envs, seed=0, **env_kwargs)
+    actor, _ = make_upn(env.observation_spec, env.full_action_spec["action"], hidden_sizes=cfg.hidden_sizes,
+                        normalize_observations=cfg.normalize_observations)
+    frames = max(cfg.num_envs * 64, cfg.frames_per_batch)
+    collector = Collector(env, actor, frames_per_batch=frames, total_frames=-1, auto_register_policy_transforms=False,
+                          trust_policy=True, track_traj_ids=False)
+    it = iter(collector)
+    next(it)  # warm-up
+    start, done = time.perf_counter(), 0
+    while done < steps:
+        done += next(it).numel()
+    rate = done / (time.perf_counter() - start)
+    collector.shutdown()
+    return rate
+
+
+def ppo_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict) -> tuple[float, float]:
+    trainer = PPOTrainer(functools.partial(make_env, env_name, **env_kwargs), cfg, seed=0)
+    result = trainer.train(get_design_space(env_name).default, steps)
+    return result.steps / result.wall_time_s, result.score
+
+
+def sb3_rate(gym_id: str, steps: int) -> float | None:
+    try:
+        from stable_baselines3 import PPO
+    except ImportError:
+        return None
+    model = PPO("MlpPolicy", gym.make(gym_id), seed=0, device="cpu", verbose=0)
+    start = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    return steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--envs", nargs="+", default=["cartpole", "hopper", "walker2d", "ant", "humanoid"])
+    parser.add_argument("--backend", default=None, help="MuJoCo env backend (make_env's backend=), if not the default")
+    parser.add_argument("--steps", type=int, default=20_000)
+    parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "throughput"))
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+
+    rows = []
+    for env in args.envs:
+        gym_id = GYM_IDS[env]
+        mujoco_env = env not in ("cartpole", "acrobot")
+        env_kwargs = {"backend": args.backend} if (args.backend and mujoco_env) else {}
+        cfg = ppo_config(env)
+        row = {"env": env, "num_envs": cfg.num_envs, "backend": args.backend or "default"}
+        if mujoco_env:
+            row["physics_1core"] = physics_rate(gym_id, args.steps, 1)
+            row["physics_2cores"] = physics_rate(gym_id, args.steps, 2)
+        row["gymnasium"] = gymnasium_rate(gym_id, args.steps)
+        row["collect"] = collect_rate(env, cfg, args.steps * (10 if not mujoco_env else 1), env_kwargs)
+        ppo_steps = args.steps * (10 if not mujoco_env else 1)
+        row["ppo"], row["ppo_score"] = ppo_rate(env, cfg, ppo_steps, env_kwargs)
+        row["sb3_ppo"] = sb3_rate(gym_id, args.steps)
+        row["ppo_vs_sb3"] = row["ppo"] / row["sb3_ppo"] if row["sb3_ppo"] else None
+        row["ppo_vs_physics_2cores"] = row["ppo"] / row["physics_2cores"] if mujoco_env else None
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+
+    machine = (f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python {platform.python_version()}, "
+               f"torch {torch.__version__}, one torch thread; load average at the end {os.getloadavg()[0]:.2f}")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    command = "python benchmarks/throughput.py " + " ".join(
+        f"--{k} {' '.join(map(str, v)) if isinstance(v, list) else v}" for k, v in vars(args).items()
+        if v is not None and k != "out")
+    out.with_suffix(".json").write_text(json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2) + "\n")
+
+    def fmt(x, missing="–"):
+        return missing if x is None else (f"{x:,.0f}" if x >= 10 else f"{x:.2f}")
+
+    lines = ["# Throughput (env steps per second)", "", f"Machine: {machine}.", "", f"Produced by `{command}`.", "",
+             "| env | backend | physics 1 core | physics 2 cores | gymnasium step | ecode collect | ecode PPO | SB3 PPO | "
+             "ecode PPO / SB3 | ecode PPO / physics 2 cores |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['env']} | {r['backend']} | {fmt(r.get('physics_1core'))} | {fmt(r.get('physics_2cores'))} | "
+                     f"{fmt(r['gymnasium'])} | {fmt(r['collect'])} | {fmt(r['ppo'])} | {fmt(r['sb3_ppo'], 'not installed')} | "
+                     f"{fmt(r['ppo_vs_sb3'])} | {fmt(r['ppo_vs_physics_2cores'])} |")
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -162,3 +162,19 @@ def test_an_exploding_design_is_a_scored_failure_and_the_others_go_on():
     for r in (results[0], results[2]):
         assert math.isfinite(r.score) and r.episodes > 0
         assert 950 <= r.steps <= 1000  # the lost batch is counted, the rest of the trial is trained
+
+
+def _uncompilable_long_poles(design=None, **kwargs):
+    if design is not None and float(torch.as_tensor(design).max()) > 2.5:
+        rows = torch.as_tensor(design).reshape(-1, 1)[:, 0]
+        bad = int((rows > 2.5).nonzero()[0])
+        raise DesignFailure("cartpole", (float(rows[bad]),), "the model does not compile", sub_env=bad)
+    return make_env("cartpole", design=design, **kwargs)
+
+
+def test_a_design_that_does_not_compile_is_a_scored_failure():
+    t = PPOTrainer(_uncompilable_long_poles, PPOConfig(**TINY), seed=0)
+    results = t.train_many([(0.5,), (2.9,)], steps=600)
+    assert [r.failed for r in results] == [False, True]
+    assert results[1].steps == 0 and "does not compile" in results[1].error
+    assert results[0].steps > 0.9 * 600 and math.isfinite(results[0].score)

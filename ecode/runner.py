@@ -47,6 +47,8 @@ def build(cfg: DictConfig):
     """Instantiate ``(space, scheduler, trainer, steps_per_unit)`` from a run config."""
     space = get_design_space(cfg.env.name)
     env_kwargs = OmegaConf.to_container(cfg.env.kwargs, resolve=True)
+    if cfg.env.get("backend") is not None:  # MuJoCo envs: env.backend=gymnasium|batched
+        env_kwargs["backend"] = cfg.env.backend
     env_fn = functools.partial(make_env, cfg.env.name, **env_kwargs)
     scheduler = instantiate(cfg.scheduler.search, space=space, seed=cfg.seed)
     trainer = PPOTrainer(

@@ -108,3 +108,14 @@ def test_cli_survives_designs_that_explode(tmp_path):
     assert all("explo" in t["error"] or "NaN" in t["error"] or "non-finite" in t["error"] for t in trials), trials[0]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["n_failed_trials"] == 6 and summary["final_return_mean"] is None and summary["final_error"]
+
+
+@pytest.mark.slow
+def test_cli_batched_mujoco_backend_gives_the_same_search(tmp_path):
+    journals = []
+    for backend in ("gymnasium", "batched"):
+        out = cli("env=hopper", f"env.backend={backend}", f"hydra.run.dir={tmp_path / backend}", *TINY)
+        assert out.returncode == 0, out.stderr
+        journals.append([{k: v for k, v in json.loads(line).items() if not k.endswith("time_s")}
+                         for line in (tmp_path / backend / "trials.jsonl").read_text().splitlines()])
+    assert journals[0] == journals[1]

@@ -15,11 +15,12 @@ from ecode.envs.cartpole import CartPoleEnv
 from ecode.envs.conditioning import DesignConditioning
 from ecode.envs.design_space import DesignParameter, DesignSpace
 from ecode.envs.failure import DesignFailure
-from ecode.envs.mujoco import MujocoDesignEnv, export_design_xml, register_robot
+from ecode.envs.mujoco import BatchedMujocoEnv, MujocoDesignEnv, export_design_xml, register_robot
 from ecode.envs.registry import env_names, get_design_space, make_env
 
 __all__ = [
     "AcrobotEnv",
+    "BatchedMujocoEnv",
     "CartPoleEnv",
     "DesignConditioning",
     "DesignFailure",

@@ -13,17 +13,28 @@ from ecode.envs.acrobot import AcrobotEnv
 from ecode.envs.cartpole import CartPoleEnv
 from ecode.envs.conditioning import DesignConditioning
 from ecode.envs.design_space import DesignSpace
+from ecode.envs.mujoco.base import MujocoEnvBase
+from ecode.envs.mujoco.batched import BatchedMujocoEnv
 from ecode.envs.mujoco.env import MujocoDesignEnv
 from ecode.envs.mujoco.robot import BUNDLED_ROBOTS, RobotSpec, load_robot
 
 __all__ = [
+    "MUJOCO_BACKENDS",
     "EnvEntry",
     "env_names",
     "get_design_space",
     "make_env",
+    "make_robot_env",
     "register_env",
     "robot_factory",
 ]
+
+#: ``backend=`` values of the MuJoCo robots: the gymnasium env classes (the
+#: reference, default) or the natively batched reimplementation.
+MUJOCO_BACKENDS: dict[str, type[MujocoEnvBase]] = {
+    "gymnasium": MujocoDesignEnv,
+    "batched": BatchedMujocoEnv,
+}
 
 
 class EnvEntry(NamedTuple):
@@ -41,9 +52,36 @@ class EnvEntry(NamedTuple):
     design_space: DesignSpace
 
 
-def robot_factory(robot: RobotSpec) -> Callable[..., MujocoDesignEnv]:
-    """The env factory of a MuJoCo robot: ``partial(MujocoDesignEnv, robot)``."""
-    return partial(MujocoDesignEnv, robot)
+def make_robot_env(
+    robot, num_envs: int = 1, design=None, *, backend: str = "gymnasium", **kwargs
+) -> MujocoEnvBase:
+    """Builds a MuJoCo robot env with the chosen backend.
+
+    Args:
+        robot (RobotSpec or str): the robot.
+        num_envs (int): number of sub-envs.
+        design (tensor or sequence, optional): ``[dim]`` or ``[num_envs, dim]``, own units.
+
+    Keyword Args:
+        backend (str): ``"gymnasium"`` (default: :class:`~ecode.envs.MujocoDesignEnv`,
+            gymnasium's env classes, the reference) or ``"batched"``
+            (:class:`~ecode.envs.mujoco.BatchedMujocoEnv`: the same env computed
+            natively in batch, faster).
+        **kwargs: the env class's keyword arguments.
+    """
+    try:
+        cls = MUJOCO_BACKENDS[backend]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"backend={backend!r} is invalid: choose from {', '.join(MUJOCO_BACKENDS)}"
+        ) from None
+    return cls(robot, num_envs, design, **kwargs)
+
+
+def robot_factory(robot: RobotSpec) -> Callable[..., MujocoEnvBase]:
+    """The env factory of a MuJoCo robot: ``partial(make_robot_env, robot)``
+    (takes ``backend="gymnasium"`` or ``"batched"``)."""
+    return partial(make_robot_env, robot)
 
 
 def _robot_entry(name: str) -> EnvEntry:
@@ -140,8 +178,10 @@ def make_env(
         device (torch.device or str): device of the env.
         **env_kwargs: forwarded to the env factory (e.g. ``shaped=False`` or
             ``max_episode_steps=200`` for cartpole; for the MuJoCo robots,
-            :class:`~ecode.envs.mujoco.MujocoDesignEnv`'s keyword arguments
-            and the gymnasium env class's kwargs).
+            ``backend="gymnasium"`` (default, :class:`~ecode.envs.MujocoDesignEnv`)
+            or ``backend="batched"`` (:class:`~ecode.envs.mujoco.BatchedMujocoEnv`,
+            the same env computed natively in batch), the env class's keyword
+            arguments and the gymnasium env class's kwargs).
 
     Examples:
         >>> env = make_env("cartpole", design=[1.0], num_envs=4, seed=0)

@@ -2,4 +2,5 @@
 # Design space: ecode/envs/mujoco/robots/ant_broken.yaml.
 name: ant_broken
 budget_steps: 2_840_000
+backend: gymnasium       # gymnasium (reference: gymnasium v5 env objects) | batched (native batched MuJoCo, same numbers)
 kwargs: {}

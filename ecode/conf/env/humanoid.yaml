@@ -2,4 +2,5 @@
 # Design space: ecode/envs/mujoco/robots/humanoid.yaml.
 name: humanoid
 budget_steps: 7_110_000
+backend: gymnasium       # gymnasium (reference: gymnasium v5 env objects) | batched (native batched MuJoCo, same numbers)
 kwargs: {}

@@ -2,4 +2,5 @@
 # Design space: ecode/envs/mujoco/robots/max_humanoid.yaml.
 name: max_humanoid
 budget_steps: 10_200_000
+backend: gymnasium       # gymnasium (reference: gymnasium v5 env objects) | batched (native batched MuJoCo, same numbers)
 kwargs: {}

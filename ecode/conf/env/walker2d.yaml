@@ -2,4 +2,5 @@
 # Design space: ecode/envs/mujoco/robots/walker2d.yaml.
 name: walker2d
 budget_steps: 2_130_000
+backend: gymnasium       # gymnasium (reference: gymnasium v5 env objects) | batched (native batched MuJoCo, same numbers)
 kwargs: {}

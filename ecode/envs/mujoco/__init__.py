@@ -3,9 +3,12 @@
 A robot is defined by a YAML file (:class:`RobotSpec`, see ``robots/``);
 :func:`morph_design` edits the base MJCF with ``mujoco.MjSpec`` and compiles
 the model of one design; :class:`MujocoDesignEnv` runs gymnasium's v5 env
-classes on those models, one design per sub-env, as a TorchRL env.
+classes on those models, one design per sub-env, as a TorchRL env;
+:class:`BatchedMujocoEnv` (``make_env(..., backend="batched")``) computes the
+same env natively in batch (one ``MjData`` per sub-env, numpy rewards).
 """
 
+from ecode.envs.mujoco.batched import BatchedMujocoEnv
 from ecode.envs.mujoco.env import MujocoDesignEnv
 from ecode.envs.mujoco.export import export_design_xml
 from ecode.envs.mujoco.morph import MorphedDesign, morph_design
@@ -20,6 +23,7 @@ from ecode.envs.mujoco.robot import (
 
 __all__ = [
     "BUNDLED_ROBOTS",
+    "BatchedMujocoEnv",
     "MorphParameter",
     "MorphedDesign",
     "MujocoDesignEnv",

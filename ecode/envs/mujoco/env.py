@@ -2,45 +2,18 @@
 
 from __future__ import annotations
 
-import warnings
-
-import gymnasium
 import mujoco
 import numpy as np
-import torch
-from gymnasium.utils import seeding
-from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Bounded, Composite, Unbounded
-from torchrl.envs import EnvBase
 
-from ecode.envs._batched import check_num_envs, episode_done_spec, resolve_design_update
 from ecode.envs.failure import DesignFailure
+from ecode.envs.mujoco.base import MujocoEnvBase
 from ecode.envs.mujoco.gym_env import make_gym_env
-from ecode.envs.mujoco.morph import MorphedDesign, morph_design
-from ecode.envs.mujoco.robot import RobotSpec, load_robot
+from ecode.envs.mujoco.morph import MorphedDesign
 
 __all__ = ["MujocoDesignEnv"]
 
-_UNSTABLE = {
-    int(mujoco.mjtWarning.mjWARN_BADQPOS): "mjWARN_BADQPOS",
-    int(mujoco.mjtWarning.mjWARN_BADQVEL): "mjWARN_BADQVEL",
-    int(mujoco.mjtWarning.mjWARN_BADQACC): "mjWARN_BADQACC",
-}
-_UNSTABLE_IDS = np.array(sorted(_UNSTABLE))
 
-
-def _warn_from_mujoco(message: str) -> None:
-    warnings.warn(f"MuJoCo: {message}", RuntimeWarning, stacklevel=2)
-
-
-def _route_mujoco_warnings() -> None:
-    # MuJoCo's default handler prints and appends to ./MUJOCO_LOG.TXT; send
-    # its warnings to Python's `warnings` instead, unless someone set a handler.
-    if mujoco.get_mju_user_warning() is None:
-        mujoco.set_mju_user_warning(_warn_from_mujoco)
-
-
-class MujocoDesignEnv(EnvBase):
+class MujocoDesignEnv(MujocoEnvBase):
     """Gymnasium v5 MuJoCo locomotion, batched in one TorchRL env, one design per sub-env.
 
     Each sub-env is the gymnasium env class of the robot (e.g. ``HopperEnv``
@@ -51,7 +24,13 @@ class MujocoDesignEnv(EnvBase):
     height. Sub-envs are stepped in a loop in this process (measured faster
     than ``SerialEnv``/``ParallelEnv``/``SyncVectorEnv`` of ``GymWrapper``:
     ``benchmarks/results/mujoco_batching.md``). Sub-envs with equal designs
-    share one compiled model.
+    share one compiled model. This is the reference backend
+    (``make_env(name, backend="gymnasium")``, the default);
+    :class:`~ecode.envs.mujoco.BatchedMujocoEnv` (``backend="batched"``)
+    computes the same env natively in batch, faster. Both share
+    :class:`~ecode.envs.mujoco.base.MujocoEnvBase` (designs, specs, seeding,
+    resets, checks), :meth:`mj_model` / :meth:`mj_data` and
+    :meth:`set_physics_state`.
 
     Keys: ``"observation"`` float32 ``[N, obs_dim]`` (gymnasium's float64
     observation cast, as ``DoubleToFloat`` would); ``"action"`` float32
@@ -108,72 +87,14 @@ class MujocoDesignEnv(EnvBase):
         (1000, 3)
     """
 
-    def __init__(
-        self,
-        robot,
-        num_envs: int = 1,
-        design=None,
-        *,
-        seed: int | None = None,
-        device="cpu",
-        max_episode_steps: int | None = None,
-        check_physics: bool = True,
-        explode_at_step: int | None = None,
-        **gym_kwargs,
-    ) -> None:
-        robot = load_robot(robot)
-        num_envs = check_num_envs(num_envs)
-        steps = robot.max_episode_steps if max_episode_steps is None else max_episode_steps
-        if steps is None:
-            steps = gymnasium.spec(robot.env_id).max_episode_steps
-        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-            raise ValueError(
-                f"max_episode_steps={steps!r} is invalid: must be an integer >= 1"
-            )
-        if explode_at_step is not None and (
-            isinstance(explode_at_step, bool) or not isinstance(explode_at_step, int) or explode_at_step < 1
-        ):
-            raise ValueError(
-                f"explode_at_step={explode_at_step!r} is invalid: must be an integer >= 1 or None"
-            )
-        super().__init__(device=device, batch_size=torch.Size([num_envs]))
-        _route_mujoco_warnings()
-        self.robot: RobotSpec = robot
-        self.design_space = robot.design_space
-        self.num_envs = num_envs
-        self.max_episode_steps = steps
-        self.check_physics = bool(check_physics)
-        self.explode_at_step = explode_at_step
-        self._gym_kwargs = dict(gym_kwargs)
-        self._steps_taken = 0
-        self.design_version = 0
-        space = self.design_space
-        theta = space._check(space.default if design is None else design, torch.float64)
-        if theta.ndim == 1:
-            theta = theta.expand(num_envs, space.dim)
-        if theta.shape != (num_envs, space.dim):
-            raise ValueError(
-                f"design shape {list(theta.shape)} is invalid: expected [{space.dim}] or "
-                f"[{num_envs}, {space.dim}]"
-            )
-        self._design = theta.numpy().copy()
-        cache: dict[tuple[float, ...], MorphedDesign] = {}
-        self._morphed = [self._morph(row, cache) for row in self._design]
-        self._envs = [self._make_gym_env(m) for m in self._morphed]
-        self._obs = np.zeros(
-            (num_envs, *self._envs[0].observation_space.shape), dtype=np.float32
-        )
-        self.step_count = np.zeros(num_envs, dtype=np.int64)
-        self._make_specs()
-        if seed is not None:
-            self.set_seed(seed)
+    backend = "gymnasium"
 
     # ------------------------------------------------------------------ building
-    def _morph(self, row: np.ndarray, cache: dict) -> MorphedDesign:
-        key = tuple(float(v) for v in row)
-        if key not in cache:
-            cache[key] = morph_design(self.robot, key)
-        return cache[key]
+    def _build(self) -> None:
+        self._envs = [self._make_gym_env(m) for m in self._morphed]
+        self._obs = np.zeros(
+            (self.num_envs, *self._envs[0].observation_space.shape), dtype=np.float32
+        )
 
     def _make_gym_env(self, morphed: MorphedDesign):
         try:
@@ -185,162 +106,43 @@ class MujocoDesignEnv(EnvBase):
                 self.robot.name, morphed.as_dict(), f"the gymnasium env could not be built: {err}"
             ) from err
 
-    def _make_specs(self) -> None:
-        n, dev = self.batch_size, self.device
-        space = self._envs[0].action_space
-        low = torch.as_tensor(space.low, dtype=torch.float32).expand(*n, *space.shape)
-        high = torch.as_tensor(space.high, dtype=torch.float32).expand(*n, *space.shape)
-        self.observation_spec = Composite(
-            observation=Unbounded(shape=(*n, *self._obs.shape[1:]), dtype=torch.float32, device=dev),
-            shape=n,
-        )
-        self.action_spec = Bounded(
-            low=low.clone(), high=high.clone(), shape=(*n, *space.shape), dtype=torch.float32, device=dev
-        )
-        self.reward_spec = Unbounded(shape=(*n, 1), dtype=torch.float32, device=dev)
-        self.done_spec = episode_done_spec(n, dev)
-
-    # ------------------------------------------------------------------ design
-    @property
-    def design(self) -> torch.Tensor:
-        """Current designs, own units: float32 ``[num_envs, dim]`` (a copy)."""
-        return torch.from_numpy(self._design.copy()).float()
-
-    def set_design(self, theta, env_ids=None) -> None:
-        """Gives some or all sub-envs a new design (a new compiled model).
-
-        A sub-env whose design changes gets a new gymnasium env built from
-        its new model; its physics state (``qpos``, ``qvel``), step count and
-        random generator carry over, so the episode goes on with the new body
-        from the current pose (reset it to spawn the new body on the floor).
-        Sub-envs whose design is unchanged are left alone.
-
-        Args:
-            theta (tensor or sequence): own units, shape ``[dim]`` (same design
-                everywhere) or ``[len(env_ids), dim]`` / ``[num_envs, dim]``.
-            env_ids (sequence of int, LongTensor or bool mask, optional): the
-                sub-envs to change; ``None`` means all.
-
-        Raises:
-            ValueError: a design of the wrong shape or outside the box.
-            DesignFailure: a new design's model does not compile.
-        """
-        ids, values = resolve_design_update(
-            self.design_space, theta, self.batch_size, env_ids, torch.float64, "cpu"
-        )
-        targets = range(self.num_envs) if ids is None else ids.tolist()
-        rows = values.reshape(-1, self.design_space.dim).numpy()
-        cache: dict[tuple[float, ...], MorphedDesign] = {}
-        changed = False
-        for i, row in zip(targets, rows):
-            if np.array_equal(row, self._design[i]):
-                continue
-            morphed = self._morph(row, cache)
-            old, new = self._envs[i], self._make_gym_env(morphed)
-            new.np_random = old.np_random
-            new.set_state(old.data.qpos.copy(), old.data.qvel.copy())
-            old.close()
-            self._envs[i], self._morphed[i] = new, morphed
-            self._design[i] = row
-            changed = True
-        if changed:
-            self.design_version += 1
-
-    def morphed(self, index: int) -> MorphedDesign:
-        """The :class:`~ecode.envs.mujoco.MorphedDesign` (model, spawn pose) of sub-env ``index``."""
-        return self._morphed[index]
+    def _replace_design(self, i: int, morphed: MorphedDesign) -> None:
+        old, new = self._envs[i], self._make_gym_env(morphed)
+        new.np_random = old.np_random
+        new.set_state(old.data.qpos.copy(), old.data.qvel.copy())
+        old.close()
+        self._envs[i] = new
 
     def gym_env(self, index: int):
         """The gymnasium env of sub-env ``index`` (its ``model``/``data`` are the MuJoCo ones)."""
         return self._envs[index]
 
+    def mj_model(self, index: int) -> mujoco.MjModel:
+        return self._envs[index].model
+
+    def mj_data(self, index: int) -> mujoco.MjData:
+        return self._envs[index].data
+
     # ------------------------------------------------------------------ seeding
-    def _set_seed(self, seed: int | None) -> None:
-        for i, env in enumerate(self._envs):
-            env.np_random, _ = seeding.np_random(None if seed is None else int(seed) + i)
-
-    # ------------------------------------------------------------------ physics checks
-    def _fail(self, i: int, what: str) -> DesignFailure:
-        return DesignFailure(
-            self.robot.name,
-            self._morphed[i].as_dict(),
-            f"sub-env {i} at step {int(self.step_count[i])}: {what}",
-            sub_env=i,
-        )
-
-    def _check(self, ids) -> None:
-        bad_obs = ~np.isfinite(self._obs).all(axis=1)
-        for i in ids:
-            data = self._envs[i].data
-            flags = data.warning.number[_UNSTABLE_IDS]
-            if flags.any():
-                kind = _UNSTABLE[int(_UNSTABLE_IDS[np.flatnonzero(flags)[0]])]
-                raise self._fail(
-                    i, f"MuJoCo warning {kind} (non-finite or huge state: the simulation is unstable)"
-                )
-            if bad_obs[i] or not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
-                raise self._fail(i, "non-finite observation, qpos or qvel")
+    def _set_generators(self, generators: list) -> None:
+        for env, gen in zip(self._envs, generators):
+            env.np_random = gen
 
     # ------------------------------------------------------------------ reset / step
-    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
-        reset = None if tensordict is None else tensordict.get("_reset", None)
-        if reset is None:
-            ids = range(self.num_envs)
-        else:
-            ids = reset.reshape(self.num_envs).nonzero().squeeze(-1).tolist()
-        for i in ids:
+    def _reset_ids(self, ids: np.ndarray) -> None:
+        for i in ids.tolist():
             self._obs[i], _ = self._envs[i].reset()
-            self.step_count[i] = 0
-        if self.check_physics:
-            self._check(ids)
-        zeros = torch.zeros((self.num_envs, 1), dtype=torch.bool, device=self.device)
-        return TensorDict(
-            {
-                "observation": torch.from_numpy(self._obs.copy()).to(self.device),
-                "done": zeros,
-                "terminated": zeros.clone(),
-                "truncated": zeros.clone(),
-            },
-            batch_size=self.batch_size,
-            device=self.device,
-        )
 
-    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action").detach().cpu().numpy()
+    def _advance(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self.num_envs
         reward = np.empty(n, dtype=np.float64)
         terminated = np.empty(n, dtype=bool)
-        self._steps_taken += 1
-        if self._steps_taken == self.explode_at_step:
-            self._envs[0].data.qvel[:] = np.nan
         obs = self._obs
         for i, env in enumerate(self._envs):
             obs[i], reward[i], terminated[i], _, _ = env.step(action[i])
-        self.step_count += 1
-        if self.check_physics:
-            self._check(range(n))
-        dev = self.device
-        terminated_t = torch.from_numpy(terminated).unsqueeze(-1).to(dev)
-        truncated_t = torch.from_numpy(self.step_count >= self.max_episode_steps).unsqueeze(-1).to(dev)
-        return TensorDict(
-            {
-                "observation": torch.from_numpy(obs.copy()).to(dev),
-                "reward": torch.from_numpy(reward.astype(np.float32)).unsqueeze(-1).to(dev),
-                "done": terminated_t | truncated_t,
-                "terminated": terminated_t,
-                "truncated": truncated_t,
-            },
-            batch_size=self.batch_size,
-            device=dev,
-        )
+        return reward, terminated
 
     def close(self, *, raise_if_closed: bool = True) -> None:
         for env in getattr(self, "_envs", ()):
             env.close()
         super().close(raise_if_closed=raise_if_closed)
-
-    def __repr__(self) -> str:
-        return (
-            f"{type(self).__name__}(robot={self.robot.name!r}, num_envs={self.num_envs}, "
-            f"max_episode_steps={self.max_episode_steps}, device={self.device})"
-        )

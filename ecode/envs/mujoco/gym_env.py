@@ -17,7 +17,7 @@ from gymnasium.envs.registration import load_env_creator
 
 from ecode.envs.mujoco.morph import MorphedDesign
 
-__all__ = ["gym_env_class", "make_gym_env"]
+__all__ = ["gym_base_class", "gym_env_class", "make_gym_env"]
 
 _CLASSES: dict[str, type] = {}
 
@@ -36,6 +36,23 @@ class _CompiledModel:
         return model, mujoco.MjData(model)
 
 
+def gym_base_class(env_id: str) -> type:
+    """Gymnasium's ``MujocoEnv`` class of ``env_id`` (e.g. ``HopperEnv`` for ``"Hopper-v5"``).
+
+    Examples:
+        >>> gym_base_class("Hopper-v5").__name__
+        'HopperEnv'
+    """
+    try:
+        entry_point = gymnasium.spec(env_id).entry_point
+    except gymnasium.error.Error as err:
+        raise ValueError(f"env_id {env_id!r} is not a registered gymnasium env: {err}") from None
+    base = load_env_creator(entry_point) if isinstance(entry_point, str) else entry_point
+    if not (isinstance(base, type) and issubclass(base, MujocoEnv)):
+        raise ValueError(f"env_id {env_id!r} is not a gymnasium MujocoEnv class: {base!r}")
+    return base
+
+
 def gym_env_class(env_id: str) -> type:
     """The gymnasium env class of ``env_id`` (e.g. ``"Hopper-v5"``), taking ``model=``.
 
@@ -45,13 +62,7 @@ def gym_env_class(env_id: str) -> type:
     """
     cls = _CLASSES.get(env_id)
     if cls is None:
-        try:
-            entry_point = gymnasium.spec(env_id).entry_point
-        except gymnasium.error.Error as err:
-            raise ValueError(f"env_id {env_id!r} is not a registered gymnasium env: {err}") from None
-        base = load_env_creator(entry_point) if isinstance(entry_point, str) else entry_point
-        if not (isinstance(base, type) and issubclass(base, MujocoEnv)):
-            raise ValueError(f"env_id {env_id!r} is not a gymnasium MujocoEnv class: {base!r}")
+        base = gym_base_class(env_id)
         cls = type(f"Design{base.__name__}", (_CompiledModel, base), {"__module__": __name__})
         _CLASSES[env_id] = cls
     return cls

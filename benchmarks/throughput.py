@@ -145,7 +145,8 @@ def main() -> None:
         mujoco_env = env not in ("cartpole", "acrobot")
         env_kwargs = {"backend": args.backend} if (args.backend and mujoco_env) else {}
         cfg = ppo_config(env)
-        row = {"env": env, "num_envs": cfg.num_envs, "backend": args.backend or "default"}
+        row = {"env": env, "num_envs": cfg.num_envs,
+               "backend": (args.backend or "gymnasium") if mujoco_env else "torch (native)"}
         if mujoco_env:
             row["physics_1core"] = physics_rate(gym_id, args.steps, 1)
             row["physics_2cores"] = physics_rate(gym_id, args.steps, 2)

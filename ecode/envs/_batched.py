@@ -16,13 +16,23 @@ from torchrl.envs import EnvBase
 
 from ecode.envs.design_space import DesignSpace
 
-__all__ = ["DesignEnvBase", "check_num_envs", "episode_done_spec", "resolve_design_update"]
+__all__ = ["DesignEnvBase", "check_num_envs", "episode_done_spec", "reset_output", "resolve_design_update"]
 
 
 def episode_done_spec(batch_size, device) -> Composite:
     """The ``done`` / ``terminated`` / ``truncated`` spec of a batched episodic env."""
     flag = lambda: Categorical(2, shape=(*batch_size, 1), dtype=torch.bool, device=device)  # noqa: E731
     return Composite(done=flag(), terminated=flag(), truncated=flag(), shape=batch_size)
+
+
+def reset_output(observation: torch.Tensor, batch_size, device) -> TensorDict:
+    """What a batched episodic env's ``_reset`` returns: the observation, all done flags false."""
+    zeros = torch.zeros((*batch_size, 1), dtype=torch.bool, device=device)
+    return TensorDict(
+        {"observation": observation, "done": zeros, "terminated": zeros.clone(), "truncated": zeros.clone()},
+        batch_size=batch_size,
+        device=device,
+    )
 
 
 def check_num_envs(num_envs) -> int:
@@ -207,17 +217,7 @@ class DesignEnvBase(EnvBase):
             mask = reset.reshape(self.num_envs)
             self.state.copy_(torch.where(mask.unsqueeze(-1), fresh, self.state))
             self.step_count.masked_fill_(mask, 0)
-        zeros = torch.zeros((self.num_envs, 1), dtype=torch.bool, device=self.device)
-        return TensorDict(
-            {
-                "observation": self._observation(),
-                "done": zeros,
-                "terminated": zeros.clone(),
-                "truncated": zeros.clone(),
-            },
-            batch_size=self.batch_size,
-            device=self.device,
-        )
+        return reset_output(self._observation(), self.batch_size, self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action")

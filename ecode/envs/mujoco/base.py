@@ -25,7 +25,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from ecode.envs._batched import check_num_envs, episode_done_spec, resolve_design_update
+from ecode.envs._batched import check_num_envs, episode_done_spec, reset_output, resolve_design_update
 from ecode.envs.failure import DesignFailure
 from ecode.envs.mujoco.morph import MorphedDesign, morph_design
 from ecode.envs.mujoco.robot import RobotSpec, load_robot
@@ -294,17 +294,7 @@ class MujocoEnvBase(EnvBase):
             self.step_count[ids] = 0
             if self.check_physics:
                 self._check(ids)
-        zeros = torch.zeros((self.num_envs, 1), dtype=torch.bool, device=self.device)
-        return TensorDict(
-            {
-                "observation": torch.from_numpy(self._obs.copy()).to(self.device),
-                "done": zeros,
-                "terminated": zeros.clone(),
-                "truncated": zeros.clone(),
-            },
-            batch_size=self.batch_size,
-            device=self.device,
-        )
+        return reset_output(torch.from_numpy(self._obs.copy()).to(self.device), self.batch_size, self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").detach().cpu().numpy()

@@ -148,7 +148,7 @@ class PPOTrainer:
 
     # -- policies ---------------------------------------------------------------
     def _key(self, design: Sequence[float], key: Hashable | None) -> Hashable:
-        if self.policy_mode == SHARED_KEY:
+        if self.policy_mode == "shared":
             return SHARED_KEY
         return tuple(float(v) for v in design) if key is None else key
 
@@ -182,13 +182,13 @@ class PPOTrainer:
         (short of it by less than ``iterations * num_envs``).
         """
         cfg = self.config
-        train_steps = steps - (self.eval_reserve if cfg.score == "eval" else 0)
-        if train_steps < cfg.frames_per_batch:
+        if steps < self.min_trial_steps:
             raise ValueError(
                 f"a trial of {steps} steps is too small: it needs at least one PPO batch of "
                 f"ppo.frames_per_batch={cfg.frames_per_batch} frames"
-                + (f" plus {self.eval_reserve} evaluation steps" if cfg.score == "eval" else "")
+                + (f" plus {self.eval_reserve} evaluation steps" if self.eval_reserve else "")
             )
+        train_steps = steps - self.eval_reserve
         iterations = train_steps // cfg.frames_per_batch
         # Each env gets iterations * floor(S / (iterations * n)) > S / n - iterations steps,
         # so n <= S / (min_steps_per_env + iterations) guarantees min_steps_per_env each.
@@ -203,13 +203,13 @@ class PPOTrainer:
 
     @property
     def eval_reserve(self) -> int:
-        """Steps set aside in each trial for its evaluation episodes (``ppo.score=eval``)."""
-        return self.config.eval_episodes * self.max_episode_steps
+        """Steps set aside in each trial for its evaluation episodes (0 unless ``ppo.score=eval``)."""
+        return self.config.eval_episodes * self.max_episode_steps if self.config.score == "eval" else 0
 
     @property
     def min_trial_steps(self) -> int:
         """The smallest trial :meth:`train` accepts."""
-        return self.config.frames_per_batch + (self.eval_reserve if self.config.score == "eval" else 0)
+        return self.config.frames_per_batch + self.eval_reserve
 
     def train(self, design: Sequence[float], steps: int, key: Hashable | None = None) -> TrialResult:
         """Train the policy of ``design`` (own units) for at most ``steps`` env steps."""
@@ -232,7 +232,7 @@ class PPOTrainer:
         cfg = self.config
         designs = [tuple(float(v) for v in d) for d in designs]
         keys = list(keys) if keys is not None else [None] * len(designs)
-        if self.policy_mode != SHARED_KEY and len(designs) != 1:
+        if self.policy_mode != "shared" and len(designs) != 1:
             raise ValueError(
                 f"policy_mode={self.policy_mode!r} trains one design at a time, got {len(designs)}: "
                 "only the shared UPN trains several designs together"
@@ -279,8 +279,9 @@ class PPOTrainer:
             consumed = (done_iterations + 1) * num_envs * rollout_length
             return self._recover(failure, designs, keys, steps, consumed, num_envs, returns, start)
         results = []
+        trained = iterations * num_envs * rollout_length
         for j, design in enumerate(designs):
-            used = iterations * num_envs * rollout_length
+            used = trained
             if cfg.score == "eval":
                 scored, eval_steps = self._evaluate(policy, design, cfg.eval_episodes)
                 used += eval_steps
@@ -311,9 +312,12 @@ class PPOTrainer:
         otherwise (so a failure that recurs is pinned on the right design).
         """
         k = len(designs)
-        failed = {failure.sub_env // num_envs} if k > 1 and failure.sub_env is not None else set()
         if k == 1:
             failed = {0}
+        elif failure.sub_env is not None:
+            failed = {failure.sub_env // num_envs}
+        else:
+            failed = set()
         survivors = [j for j in range(k) if j not in failed]
         remaining = int(steps) - consumed
         retried: dict[int, TrialResult] = {}

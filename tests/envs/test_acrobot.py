@@ -6,7 +6,7 @@ from torchrl.envs.utils import check_env_specs
 
 from ecode.envs import AcrobotEnv
 
-from ._helpers import step
+from ._helpers import assert_batch_matches_singles, step
 
 
 def _gym(**constants):
@@ -151,17 +151,4 @@ def test_specs():
 
 def test_batch_of_designs_matches_single_envs():
     designs = [[1.0, 1.0, 1.0, 1.0], [0.5, 1.5, 0.3, 1.2], [2.0, 0.1, 2.0, 0.1]]
-    batched = AcrobotEnv(3, design=designs, seed=0)
-    singles = [AcrobotEnv(1, design=d, seed=0) for d in designs]
-    batched.reset()
-    for i, s in enumerate(singles):
-        s.reset()
-        s.state.copy_(batched.state[i : i + 1])
-    rng = np.random.default_rng(4)
-    for _ in range(60):
-        actions = rng.integers(3, size=3)
-        out = step(batched, actions)
-        for i, s in enumerate(singles):
-            o = step(s, actions[i : i + 1])
-            for key in ("observation", "reward", "terminated", "truncated"):
-                torch.testing.assert_close(out[key][i], o[key][0], atol=1e-6, rtol=0)
+    assert_batch_matches_singles(AcrobotEnv, designs, num_actions=3, steps=60, seed=4, atol=1e-6)

@@ -9,7 +9,7 @@ from torchrl.envs.utils import check_env_specs
 
 from ecode.envs import CartPoleEnv
 
-from ._helpers import step
+from ._helpers import assert_batch_matches_singles, step
 
 
 def _gym():
@@ -109,27 +109,7 @@ def test_seeding():
 
 
 def test_batch_of_designs_matches_single_envs():
-    designs = [0.3, 0.5, 2.5]
-    batched = CartPoleEnv(3, design=[[d] for d in designs], seed=0)
-    singles = [CartPoleEnv(1, design=[d], seed=0) for d in designs]
-    batched.reset()
-    for i, s in enumerate(singles):
-        s.reset()
-        s.state.copy_(batched.state[i : i + 1])
-    rng = np.random.default_rng(3)
-    for _ in range(100):
-        actions = rng.integers(2, size=3)
-        out = step(batched, actions)
-        for i, s in enumerate(singles):
-            o = step(s, actions[i : i + 1])
-            for key in ("observation", "reward", "terminated", "truncated"):
-                assert torch.equal(out[key][i], o[key][0]), key
-        # keep going past termination: re-sync everyone to a common state
-        if out["terminated"].any():
-            fresh = torch.zeros(3, 4, dtype=torch.float64)
-            batched.state.copy_(fresh)
-            for s in singles:
-                s.state.zero_()
+    assert_batch_matches_singles(CartPoleEnv, [[0.3], [0.5], [2.5]], num_actions=2, steps=100, seed=3)
 
 
 def test_design_changes_dynamics_and_validation():

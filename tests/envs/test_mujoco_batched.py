@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
-from torchrl.collectors import Collector
-from torchrl.envs.utils import RandomPolicy, check_env_specs
+from torchrl.envs.utils import check_env_specs
 
 from ecode.envs import BatchedMujocoEnv, DesignFailure, MujocoDesignEnv, get_design_space, make_env
 from ecode.envs.mujoco import BUNDLED_ROBOTS
@@ -134,21 +133,10 @@ def test_partial_reset_matches_gymnasium_backend():
     assert out["truncated"][:, 0].tolist() == [False, True, False]
 
 
-def test_specs_collector_and_truncation():
+def test_specs_and_truncation():
+    # The collector with partial resets runs on both backends in test_mujoco_env.py.
     for name in ROBOTS:
         check_env_specs(make_env(name, num_envs=3, seed=0, backend="batched"))
-    env = make_env("hopper", design=[[1.0, 1.0], [0.25, 4.0]], num_envs=2, seed=0, max_episode_steps=30,
-                   backend="batched")
-    assert env.base_env.max_episode_steps == 30
-    collector = Collector(
-        env, RandomPolicy(env.full_action_spec), frames_per_batch=100, total_frames=200,
-        auto_register_policy_transforms=False,
-    )
-    for data in collector:
-        assert data["next", "observation"].dtype == torch.float32
-        assert data["next", "done"].any()
-        assert (env.base_env.step_count <= 30).all()
-    collector.shutdown()
     env = make_env("hopper", seed=0, terminate_when_unhealthy=False, backend="batched")
     assert env.base_env.max_episode_steps == 1000
     td = env.rollout(1000, break_when_any_done=False)

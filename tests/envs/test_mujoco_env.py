@@ -141,8 +141,11 @@ def test_truncation_at_1000_steps():
     assert not td["next", "terminated"].any()
 
 
-def test_collector_resets_done_sub_envs():
-    env = make_env("hopper", design=[[1.0, 1.0], [0.25, 4.0]], num_envs=2, seed=0, max_episode_steps=30)
+@pytest.mark.parametrize("backend", ["gymnasium", "batched"])
+def test_collector_resets_done_sub_envs(backend):
+    env = make_env("hopper", design=[[1.0, 1.0], [0.25, 4.0]], num_envs=2, seed=0, max_episode_steps=30,
+                   backend=backend)
+    assert env.base_env.max_episode_steps == 30
     collector = Collector(
         env, RandomPolicy(env.full_action_spec), frames_per_batch=100, total_frames=200,
         auto_register_policy_transforms=False,

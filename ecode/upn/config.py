@@ -5,6 +5,7 @@ from dataclasses import asdict, dataclass, field
 
 SCORE_MODES = ("train", "eval")
 POLICY_MODES = ("shared", "per_design")
+COLLECTORS = ("auto", "fast", "torchrl")
 
 
 @dataclass
@@ -42,6 +43,7 @@ class PPOConfig:
     score: str = "train"
     score_episodes: int = 10
     eval_episodes: int = 10
+    collector: str = "auto"
 
     def __post_init__(self):
         for name in ("num_envs", "frames_per_batch", "epochs", "minibatch_size",
@@ -55,6 +57,8 @@ class PPOConfig:
                              "must be null (= the env's episode limit) or an integer >= 1")
         if self.score not in SCORE_MODES:
             raise ValueError(f"ppo.score={self.score!r} is invalid: choose from {', '.join(SCORE_MODES)}")
+        if self.collector not in COLLECTORS:
+            raise ValueError(f"ppo.collector={self.collector!r} is invalid: choose from {', '.join(COLLECTORS)}")
         if not self.reward_scale > 0:
             raise ValueError(f"ppo.reward_scale={self.reward_scale!r} is invalid: must be > 0")
         if not self.lr > 0:

@@ -9,16 +9,102 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictModuleBase, TensorDictSequential
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.data import Categorical as CategoricalSpec
 from torchrl.data import OneHot, TensorSpec
-from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal
 
 from ecode.upn.normalization import RunningNorm
 from torch.distributions import Categorical
 
 IN_KEYS = ("observation", "design")
+
+
+class _TensorWriter(TensorDictModule):
+    """A ``TensorDictModule`` that writes its plain-tensor outputs straight into the input tensordict.
+
+    tensordict 0.14's ``TensorDictModule`` passes every output through
+    ``TensorDict.from_any``, which runs ``importlib.util.find_spec("pandas")``
+    (a ``sys.path`` scan) on each call: about 15% of a PPO minibatch step of the
+    UPN on this machine (profile in ``benchmarks/results/throughput.md``). Other
+    outputs, and calls with a separate output tensordict, take the library's path.
+    """
+
+    def _write_to_tensordict(self, tensordict, tensors, tensordict_out=None, out_keys=None):
+        out_keys = self.out_keys_source if out_keys is None else out_keys
+        if tensordict_out is not None or self.inplace is not True or len(tensors) != len(out_keys) or not all(
+            isinstance(t, torch.Tensor) and not isinstance(t, TensorDictBase) for t in tensors
+        ):
+            return super()._write_to_tensordict(tensordict, tensors, tensordict_out, out_keys)
+        for key, tensor in zip(out_keys, tensors):
+            if key != "_":
+                tensordict.set(key, tensor)
+        return tensordict
+
+
+class UPNTrunk(nn.Module):
+    """An MLP on ``[observation, *conditions]``, the observation normalised first if a norm is given.
+
+    Actor and critic each have a trunk; with observation normalisation they
+    share one :class:`~ecode.upn.normalization.RunningNorm`.
+
+    Examples:
+        >>> from torchrl.modules import MLP
+        >>> trunk = UPNTrunk(MLP(in_features=5, out_features=2, num_cells=[8]))
+        >>> trunk(torch.zeros(3, 4), torch.zeros(3, 1)).shape
+        torch.Size([3, 2])
+    """
+
+    def __init__(self, mlp: nn.Module, norm: RunningNorm | None = None):
+        super().__init__()
+        self.mlp, self.norm = mlp, norm
+
+    def forward(self, observation: torch.Tensor, *conditions: torch.Tensor) -> torch.Tensor:
+        if self.norm is not None:
+            observation = self.norm(observation)
+        return self.mlp(observation, *conditions)
+
+
+class UPNSampler:
+    """Samples a UPN actor on plain tensors, as the actor does under ``ExplorationType.RANDOM``.
+
+    The same trunk, parameter split, distribution class and keyword arguments as
+    the ``ProbabilisticActor`` that :func:`make_upn` builds, and the same draw
+    (``rsample`` where the distribution has it, else ``sample``), without the
+    TensorDict calls: what :class:`~ecode.upn.collector.FastCollector` calls at
+    every step. Returns ``(action, log_prob)``.
+
+    Examples:
+        >>> from ecode.envs import make_env
+        >>> env = make_env("hopper", num_envs=3)
+        >>> actor, _ = make_upn(env.observation_spec, env.action_spec)
+        >>> td = env.reset()
+        >>> action, log_prob = UPNSampler(actor)(td["observation"], td["design"])
+        >>> action.shape, log_prob.shape
+        (torch.Size([3, 3]), torch.Size([3]))
+    """
+
+    def __init__(self, actor: nn.Module):
+        trunks = [m for m in actor.modules() if isinstance(m, UPNTrunk)]
+        if len(trunks) != 1:
+            raise ValueError(f"UPNSampler needs an actor built by make_upn (one UPNTrunk), got {type(actor).__name__}")
+        self.trunk = trunks[0]
+        self.split = next((m for m in actor.modules() if isinstance(m, NormalParamExtractor)), None)
+        prob = actor.module[-1]
+        self.distribution_class, self.distribution_kwargs = prob.distribution_class, prob.distribution_kwargs
+
+    def __call__(self, *inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        out = self.trunk(*inputs)
+        if self.split is None:
+            dist = self.distribution_class(logits=out, **self.distribution_kwargs)
+        else:
+            loc, scale = self.split(out)
+            dist = self.distribution_class(loc=loc, scale=scale, **self.distribution_kwargs)
+        action = dist.rsample() if dist.has_rsample else dist.sample()
+        return action, dist.log_prob(action)
 
 
 def _feature_dim(env_spec, keys: Sequence[str]) -> int:
@@ -33,7 +119,7 @@ def make_upn(
     activation: type[nn.Module] = nn.Tanh,
     in_keys: Sequence[str] = IN_KEYS,
     normalize_observations: bool = False,
-) -> tuple[ProbabilisticActor, TensorDictModuleBase]:
+) -> tuple[ProbabilisticActor, TensorDictModule]:
     """Build the UPN actor and critic for an env's specs.
 
     The actor is categorical for a discrete action spec (``Categorical`` or
@@ -52,7 +138,7 @@ def make_upn(
 
     Returns:
         ``(actor, critic)``: a ``ProbabilisticActor`` writing ``"action"`` and
-        ``"action_log_prob"``, and a ``ValueOperator`` writing ``"state_value"``.
+        ``"action_log_prob"``, and a ``TensorDictModule`` writing ``"state_value"``.
 
     Examples:
         >>> from ecode.envs import make_env
@@ -64,32 +150,19 @@ def make_upn(
     """
     in_keys = list(in_keys)
     in_features = _feature_dim(observation_spec, in_keys)
-    norm = None
-    if normalize_observations:
-        norm = TensorDictModule(
-            RunningNorm(observation_spec[in_keys[0]].shape[-1]),
-            in_keys=[in_keys[0]],
-            out_keys=[f"{in_keys[0]}_normalized"],
-        )
-        in_keys = [f"{in_keys[0]}_normalized", *in_keys[1:]]
-
-    def with_norm(module: TensorDictModuleBase) -> TensorDictModuleBase:
-        return module if norm is None else TensorDictSequential(norm, module)
+    norm = RunningNorm(observation_spec[in_keys[0]].shape[-1]) if normalize_observations else None
     num_cells = list(hidden_sizes)
 
-    def mlp(out_features: int) -> MLP:
-        return MLP(
-            in_features=in_features,
-            out_features=out_features,
-            num_cells=num_cells,
-            activation_class=activation,
+    def trunk(out_features: int) -> UPNTrunk:
+        return UPNTrunk(
+            MLP(in_features=in_features, out_features=out_features, num_cells=num_cells, activation_class=activation),
+            norm,
         )
 
     if isinstance(action_spec, (CategoricalSpec, OneHot)):
         n_actions = action_spec.space.n
-        logits = TensorDictModule(mlp(n_actions), in_keys=in_keys, out_keys=["logits"])
         actor = ProbabilisticActor(
-            with_norm(logits),
+            _TensorWriter(trunk(n_actions), in_keys=in_keys, out_keys=["logits"]),
             in_keys=["logits"],
             spec=action_spec,
             distribution_class=Categorical,
@@ -97,21 +170,19 @@ def make_upn(
         )
     else:
         action_dim = action_spec.shape[-1]
-        # MLP concatenates its inputs only when called directly, so the param
-        # extractor is a second TensorDictModule rather than an nn.Sequential stage.
         params = TensorDictSequential(
-            TensorDictModule(mlp(2 * action_dim), in_keys=in_keys, out_keys=["params"]),
-            TensorDictModule(NormalParamExtractor(), in_keys=["params"], out_keys=["loc", "scale"]),
+            _TensorWriter(trunk(2 * action_dim), in_keys=in_keys, out_keys=["params"]),
+            _TensorWriter(NormalParamExtractor(), in_keys=["params"], out_keys=["loc", "scale"]),
         )
         actor = ProbabilisticActor(
-            with_norm(params),
+            params,
             in_keys=["loc", "scale"],
             spec=action_spec,
             distribution_class=TanhNormal,
             distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high},
             return_log_prob=True,
         )
-    critic = with_norm(ValueOperator(mlp(1), in_keys=in_keys))
+    critic = _TensorWriter(trunk(1), in_keys=in_keys, out_keys=["state_value"])
     _init_output_layers(actor, critic)
     return actor, critic
 

@@ -22,6 +22,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from ecode.envs.failure import DesignFailure
+from ecode.upn.collector import FastCollector, fast_collectable
 from ecode.upn.config import POLICY_MODES, PPOConfig
 from ecode.upn.networks import make_upn
 from ecode.upn.normalization import RunningNorm
@@ -78,8 +79,13 @@ class _Policy:
             critic_coeff=cfg.critic_coeff,
             loss_critic_type="l2",
             normalize_advantage=True,
+            functional=False,  # no target networks in PPO: the modules' own parameters, no per-call swap
         )
-        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.lr, foreach=True)
+        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.lr, fused=True)
+        # what the loss reads from a batch once the advantage is computed
+        keys = self.loss.tensor_keys
+        self.loss_keys = sorted({*actor.in_keys, *critic.in_keys, keys.action, keys.sample_log_prob,
+                                 keys.advantage, keys.value_target}, key=str)
         norms = [m for m in actor.modules() if isinstance(m, RunningNorm)]
         self.obs_norm = norms[0] if norms else None
 
@@ -166,9 +172,14 @@ class PPOTrainer:
             self._policies[key] = _Policy(actor, critic, self.config)
         return self._policies[key]
 
-    def _make_env(self, design, num_envs: int) -> TransformedEnv:
+    def _make_env(self, design, num_envs: int, transforms: bool = True) -> TransformedEnv:
+        """A new env for a trial; ``transforms`` adds the return sum and reward scaling
+        (the fast collector does both itself)."""
         self.trials_run += 1
         env = self.env_fn(design=design, num_envs=num_envs, seed=self.seed * 1_000_003 + self.trials_run)
+        return self._add_transforms(env) if transforms else env
+
+    def _add_transforms(self, env: TransformedEnv) -> TransformedEnv:
         env.append_transform(RewardSum())  # episode returns of the env's own reward, for scores
         if self.config.reward_scale != 1.0:
             env.append_transform(RewardScaling(loc=0.0, scale=self.config.reward_scale))  # what PPO learns from
@@ -242,19 +253,26 @@ class PPOTrainer:
         policy = self.policy(designs[0], keys[0])
         returns: list[list[float]] = [[] for _ in designs]
         try:
-            env = self._make_env(torch.tensor(designs).repeat_interleave(num_envs, dim=0), k * num_envs)
+            env = self._make_env(torch.tensor(designs).repeat_interleave(num_envs, dim=0), k * num_envs,
+                                 transforms=False)
         except DesignFailure as failure:
             return self._recover(failure, designs, keys, steps, 0, num_envs, returns, start)
-        frames_per_batch = k * num_envs * rollout_length
-        collector = Collector(
-            env,
-            policy.actor,
-            frames_per_batch=frames_per_batch,
-            total_frames=iterations * frames_per_batch,
-            auto_register_policy_transforms=False,
-            trust_policy=True,
-            track_traj_ids=False,  # unused here, and ~20% of the collector's per-step cost
-        )
+        fast = cfg.collector == "fast" or (cfg.collector == "auto" and fast_collectable(env))
+        if fast:
+            collector = FastCollector(env, policy.actor, rollout_length=rollout_length, iterations=iterations,
+                                      reward_scale=cfg.reward_scale)
+        else:
+            self._add_transforms(env)
+            frames_per_batch = k * num_envs * rollout_length
+            collector = Collector(
+                env,
+                policy.actor,
+                frames_per_batch=frames_per_batch,
+                total_frames=iterations * frames_per_batch,
+                auto_register_policy_transforms=False,
+                trust_policy=True,
+                track_traj_ids=False,  # unused here, and ~20% of the collector's per-step cost
+            )
         losses: dict[str, float] = {}
         update_time = 0.0
         done_iterations = 0
@@ -272,7 +290,8 @@ class PPOTrainer:
         except DesignFailure as err:
             failure = err
         finally:
-            collector.shutdown()
+            if not fast:
+                collector.shutdown()
             env.close()
         if failure is not None:
             # The batch being collected is lost; count it in full against each trial.
@@ -353,12 +372,16 @@ class PPOTrainer:
         cfg = self.config
         with torch.no_grad():
             policy.advantage(data)
-        flat = data.reshape(-1)
-        minibatch = min(cfg.minibatch_size, flat.numel())
+        # Only the loss's keys, shuffled once per epoch and cut into contiguous
+        # minibatches: one gather per epoch instead of one per minibatch.
+        flat = data.reshape(-1).select(*policy.loss_keys)
+        n = flat.numel()
+        minibatch = min(cfg.minibatch_size, n)
         params = list(policy.loss.parameters())
         for _ in range(cfg.epochs):
-            for index in torch.randperm(flat.numel()).split(minibatch):
-                out = policy.loss(flat[index])
+            shuffled = flat[torch.randperm(n)]
+            for lo in range(0, n, minibatch):
+                out = policy.loss(shuffled[lo:lo + minibatch])
                 loss = out["loss_objective"] + out["loss_critic"]
                 if "loss_entropy" in out.keys():
                     loss = loss + out["loss_entropy"]

@@ -1,0 +1,148 @@
+"""A lean batch collector for ecode's natively batched design envs.
+
+TorchRL's ``Collector`` steps a ``TransformedEnv`` through ``EnvBase.step``,
+runs every transform, calls the policy through TensorDict modules and moves
+the carried data with ``step_mdp``: about 1 ms per batched step on this
+2-core machine, as much as 16 Hopper sub-envs' physics
+(``benchmarks/results/throughput.md``). ecode's envs step all their sub-envs
+in one ``_step`` call (TorchRL's subclass contract, with partial resets
+through ``"_reset"``), so :class:`FastCollector` drives that contract
+directly: one ``_step`` and one plain-tensor policy call (:class:`UPNSampler`)
+per batched step, written into buffers preallocated once per batch.
+
+What the ``TransformedEnv``'s transforms would add is done here: the design
+(constant during a trial) is read once from the conditioned env's reset, the
+episode return is summed as ``RewardSum`` sums it and the learning reward is
+scaled as ``RewardScaling(loc=0, scale=reward_scale)`` scales it. For the same
+seeds the batches are bit for bit those of the ``Collector`` path
+(``tests/upn/test_collector.py``); ``ppo.collector=torchrl`` selects that path.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import torch
+from tensordict import TensorDict
+from torchrl.envs import Compose, TransformedEnv
+
+from ecode.envs.conditioning import DesignConditioning
+from ecode.upn.networks import UPNSampler
+
+__all__ = ["FastCollector", "check_fast_collectable", "fast_collectable"]
+
+
+def check_fast_collectable(env) -> None:
+    """Raises ValueError unless ``env`` is a batched base env under a :class:`DesignConditioning` only."""
+    transforms = None
+    if isinstance(env, TransformedEnv):
+        transforms = list(env.transform) if isinstance(env.transform, Compose) else [env.transform]
+    if not transforms or not all(isinstance(t, DesignConditioning) for t in transforms):
+        raise ValueError(
+            f"ppo.collector=fast needs a design-conditioned env (a TransformedEnv whose only transform is "
+            f"DesignConditioning), got {type(env).__name__}"
+            + (f" with {', '.join(type(t).__name__ for t in transforms)}" if transforms else "")
+            + ": use ppo.collector=torchrl"
+        )
+    if len(env.batch_size) != 1:
+        raise ValueError(
+            f"ppo.collector=fast needs an env with one batch dimension, got batch_size={list(env.batch_size)}: "
+            "use ppo.collector=torchrl"
+        )
+
+
+def fast_collectable(env) -> bool:
+    """Whether :class:`FastCollector` can collect from ``env`` (see :func:`check_fast_collectable`)."""
+    try:
+        check_fast_collectable(env)
+    except ValueError:
+        return False
+    return True
+
+
+class FastCollector:
+    """Yields ``iterations`` batches of ``rollout_length`` steps of every sub-env of ``env``.
+
+    Each batch is a ``TensorDict`` of shape ``[num_envs, rollout_length]`` with the
+    keys TorchRL's ``Collector`` would give the trainer: ``observation``,
+    ``design``, ``action``, ``action_log_prob`` and, under ``"next"``,
+    ``observation``, ``design``, ``reward`` (times ``reward_scale``), ``done``,
+    ``terminated``, ``truncated`` and ``episode_reward`` (the env's own reward
+    summed over the episode so far). Episodes go on across batches; a sub-env
+    whose episode ends is reset before the next step.
+
+    Args:
+        env: a batched env under a :class:`~ecode.envs.DesignConditioning`
+            (what :func:`~ecode.envs.make_env` builds).
+        actor: a UPN actor from :func:`~ecode.upn.make_upn` (sampled as in
+            ``ExplorationType.RANDOM``).
+        rollout_length: steps of each sub-env per batch.
+        iterations: batches to yield.
+        reward_scale: factor applied to the learning reward.
+
+    Examples:
+        >>> from ecode.envs import make_env
+        >>> from ecode.upn import make_upn
+        >>> env = make_env("cartpole", num_envs=4, seed=0)
+        >>> actor, _ = make_upn(env.observation_spec, env.action_spec)
+        >>> batches = list(FastCollector(env, actor, rollout_length=8, iterations=2))
+        >>> len(batches), batches[0].shape, batches[0]["next", "reward"].shape
+        (2, torch.Size([4, 8]), torch.Size([4, 8, 1]))
+    """
+
+    def __init__(self, env, actor, *, rollout_length: int, iterations: int, reward_scale: float = 1.0):
+        check_fast_collectable(env)
+        self.env, self.base = env, env.base_env
+        self.sampler = UPNSampler(actor)
+        self.rollout_length, self.iterations = int(rollout_length), int(iterations)
+        self.reward_scale = float(reward_scale)
+
+    def __iter__(self) -> Iterator[TensorDict]:
+        env, base, sample = self.env, self.base, self.sampler
+        n, steps = env.batch_size[0], self.rollout_length
+        first = env.reset()
+        obs, design = first["observation"], first["design"]
+        episode_reward = torch.zeros(n, 1)
+        # The carried input of a step is built once and its action replaced in place,
+        # as TorchRL's step_mdp would carry it, minus the key bookkeeping.
+        for _ in range(self.iterations):
+            with torch.no_grad():
+                action0, log_prob0 = sample(obs, design)
+            buf = {
+                "observation": obs.new_empty((n, steps, *obs.shape[1:])),
+                "action": action0.new_empty((n, steps, *action0.shape[1:])),
+                "action_log_prob": log_prob0.new_empty((n, steps, *log_prob0.shape[1:])),
+            }
+            nxt = {key: None for key in ("observation", "reward", "done", "terminated", "truncated")}
+            ep = torch.empty(n, steps, 1)
+            for t in range(steps):
+                if t:
+                    with torch.no_grad():
+                        action0, log_prob0 = sample(obs, design)
+                buf["observation"][:, t] = obs
+                buf["action"][:, t] = action0
+                buf["action_log_prob"][:, t] = log_prob0
+                out = base._step(TensorDict({"action": action0}, batch_size=env.batch_size))
+                for key in nxt:
+                    value = out.get(key)
+                    if nxt[key] is None:
+                        nxt[key] = value.new_empty((n, steps, *value.shape[1:]))
+                    nxt[key][:, t] = value
+                reward = out.get("reward")
+                episode_reward = episode_reward + reward
+                ep[:, t] = episode_reward
+                done = out.get("done")
+                obs = out.get("observation")
+                if done.any():
+                    reset = base._reset(TensorDict({"_reset": done}, batch_size=env.batch_size))
+                    obs = torch.where(done, reset.get("observation"), obs)
+                    episode_reward = episode_reward.masked_fill(done, 0.0)
+            if self.reward_scale != 1.0:
+                nxt["reward"] = nxt["reward"] * self.reward_scale
+            designs = design.unsqueeze(1).expand(n, steps, *design.shape[1:])
+            nxt["design"] = designs
+            nxt["episode_reward"] = ep
+            zeros = torch.zeros(n, steps, 1, dtype=torch.bool)
+            yield TensorDict(
+                {**buf, "design": designs, "done": zeros, "terminated": zeros, "truncated": zeros, "next": nxt},
+                batch_size=[n, steps],
+            )

@@ -9,7 +9,7 @@ Each run is ``python -m ecode.train env=<env> scheduler=<scheduler> seed=<seed>`
 (paper budget 2.13M steps, defaults otherwise), one after another on this machine.
 Writes ``<out>.json`` (every run's summary.json plus the command) and ``<out>.md``
 (a table per env: final return mean ± std over seeds, best designs, env steps,
-wall time). Runs land in ``benchmarks/runs/`` (not committed).
+wall time). Runs land in ``benchmarks/runs/`` (not committed; each run starts afresh there).
 """
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
@@ -30,6 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def run_one(env: str, scheduler: str, seed: int, extra: list[str]) -> dict:
     run_dir = ROOT / "benchmarks" / "runs" / env / scheduler / f"seed{seed}"
+    shutil.rmtree(run_dir, ignore_errors=True)  # a fresh run (an existing checkpoint would be resumed)
     command = [sys.executable, "-m", "ecode.train", f"env={env}", f"scheduler={scheduler}", f"seed={seed}",
                "progress=false", f"hydra.run.dir={run_dir}", *extra]
     start = time.perf_counter()

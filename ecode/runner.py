@@ -9,6 +9,7 @@ the best design and writes the run's results:
 * ``best_design.json`` — the best design, name -> value in its own units;
 * ``best_design.xml`` — for MuJoCo robots, the best design's compiled model (MJCF);
 * ``policy.pt`` — the final policy bank (trainer state);
+* ``checkpoint.pt`` — the search state after the last completed trial (resume from it);
 * ``logs/`` — per-trial metrics through a TorchRL logger (CSV by default).
 """
 from __future__ import annotations
@@ -17,6 +18,7 @@ import functools
 import json
 import logging
 import math
+import os
 import random
 import statistics
 import time
@@ -24,17 +26,28 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
+from ecode.checkpoint import (
+    CHECKPOINT_VERSION,
+    CheckpointError,
+    config_diff,
+    load_checkpoint,
+    rng_state,
+    save_checkpoint,
+    set_rng_state,
+)
 from ecode.envs import DesignFailure, export_design_xml, get_design_space, make_env
 from ecode.envs.mujoco import robot_names
 from ecode.schedulers import steps_per_unit
 from ecode.upn import PPOConfig, PPOTrainer
 
 log = logging.getLogger("ecode")
+CHECKPOINT = "checkpoint.pt"
 
 
 def seed_everything(seed: int) -> None:
@@ -50,7 +63,11 @@ def build(cfg: DictConfig):
     if cfg.env.get("backend") is not None:  # MuJoCo envs: env.backend=gymnasium|batched
         env_kwargs["backend"] = cfg.env.backend
     env_fn = functools.partial(make_env, cfg.env.name, **env_kwargs)
-    scheduler = instantiate(cfg.scheduler.search, space=space, seed=cfg.seed)
+    try:
+        scheduler = instantiate(cfg.scheduler.search, space=space, seed=cfg.seed)
+    except InstantiationException as error:  # Hydra wraps the scheduler's own ValueError
+        cause = error.__cause__ if error.__cause__ is not None else error
+        raise ValueError(f"scheduler.search: {cause}") from error
     trainer = PPOTrainer(
         env_fn,
         PPOConfig(**OmegaConf.to_container(cfg.ppo, resolve=True)),
@@ -75,33 +92,68 @@ def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
+#: config keys that do not change a run's results (a resumed run may differ in them)
+VOLATILE_KEYS = ("progress", "logger", "resume")
+
+
+def run_config(cfg: DictConfig) -> dict:
+    """The resolved config a checkpoint records, without :data:`VOLATILE_KEYS`."""
+    container = OmegaConf.to_container(cfg, resolve=True)
+    return {k: v for k, v in container.items() if k not in VOLATILE_KEYS and k != "hydra"}
+
+
 def run(cfg: DictConfig, run_dir: str | Path) -> dict:
-    """Run one co-design search and write its results to ``run_dir``; returns the summary."""
+    """Run one co-design search and write its results to ``run_dir``; returns the summary.
+
+    After every completed trial (every rung, when a rung's trials train
+    together) the whole search state is checkpointed to
+    ``run_dir/checkpoint.pt``. If that file exists the run continues from it
+    (same config required) and ends as if it had never stopped; a trial cut off
+    by the stop is rerun from its start and its partial steps are not counted.
+    """
     start = time.perf_counter()
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(int(cfg.torch_threads))
     seed_everything(int(cfg.seed))
     space, scheduler, trainer, spu = build(cfg)
+    config = run_config(cfg)
+    ckpt_path = run_dir / CHECKPOINT
+    ledger = {"env_steps": 0, "n_trials": 0, "n_failed": 0, "wall_time_s": 0.0}
+    journal: list[dict] = []
+    if ckpt_path.exists():
+        saved = load_checkpoint(ckpt_path)
+        diff = config_diff(saved["config"], config)
+        if diff:
+            raise CheckpointError(
+                f"{run_dir} holds a run of a different config ({'; '.join(diff)}): refusing to resume it; "
+                "use the same overrides, or another hydra.run.dir for a new run"
+            )
+        scheduler.load_state_dict(saved["scheduler"])
+        trainer.load_state_dict(saved["trainer"])
+        set_rng_state(saved["rng"])
+        ledger, journal = saved["ledger"], saved["journal"]
+        log.info("resuming %s after %d trials (%d env steps)", run_dir, ledger["n_trials"], ledger["env_steps"])
+    _write_journal(run_dir / "trials.jsonl", journal)
     logger = get_logger(cfg.logger, logger_name=str(run_dir / "logs"), experiment_name="ecode")
 
     # The shared UPN can train all trials of a rung at once (one batched env, a
     # design per group of sub-envs); per-design policies go one trial at a time.
     together = bool(cfg.concurrent_trials) and trainer.policy_mode == "shared"
-    env_steps = 0
-    n_trials = 0
-    n_failed = 0
     budget = int(cfg.budget.total_steps)
-    with open(run_dir / "trials.jsonl", "w") as journal, tqdm(
-        total=budget, unit="step", unit_scale=True, disable=not cfg.progress, desc=f"{cfg.env.name}/{cfg.scheduler.name}"
+    with open(run_dir / "trials.jsonl", "a") as journal_file, tqdm(
+        total=budget, initial=ledger["env_steps"], unit="step", unit_scale=True, disable=not cfg.progress,
+        desc=f"{cfg.env.name}/{cfg.scheduler.name}",
     ) as bar:
         while trials := next_trials(scheduler, together):
+            tick = time.perf_counter()
             results = trainer.train_many([t.design for t in trials], trials[0].resource * spu,
                                          [t.config_id for t in trials])
+            records = []
             for trial, result in zip(trials, results):
                 scheduler.tell(trial, result.score)
-                env_steps += result.steps
-                record = {
+                ledger["env_steps"] += result.steps
+                records.append({
                     **trial.to_dict(),
                     "design": space.as_dict(trial.design),
                     "steps": result.steps,
@@ -112,19 +164,33 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
                     "update_time_s": round(result.update_time_s, 4),
                     "failed": result.failed,
                     "error": result.error,
-                }
+                })
                 if result.failed:
-                    n_failed += 1
+                    ledger["n_failed"] += 1
                     log.warning("trial %d failed and is scored -inf: %s", trial.trial_id, result.error)
-                journal.write(json.dumps(record) + "\n")
-                journal.flush()
                 if logger is not None:
-                    for name, value in (("score", result.score), ("steps", result.steps), ("env_steps", env_steps),
-                                        ("wall_time_s", result.wall_time_s), *result.losses.items()):
-                        logger.log_scalar(f"trial/{name}", value, step=n_trials)
-                n_trials += 1
-                bar.update(result.steps)
-                bar.set_postfix(trials=n_trials, bracket=trial.bracket, rung=trial.rung, best=f"{scheduler.best()[1]:.1f}")
+                    for name, value in (("score", result.score), ("steps", result.steps),
+                                        ("env_steps", ledger["env_steps"]), ("wall_time_s", result.wall_time_s),
+                                        *result.losses.items()):
+                        logger.log_scalar(f"trial/{name}", value, step=ledger["n_trials"])
+                ledger["n_trials"] += 1
+            ledger["wall_time_s"] += time.perf_counter() - tick
+            journal.extend(records)
+            save_checkpoint(ckpt_path, {
+                "version": CHECKPOINT_VERSION,
+                "config": config,
+                "scheduler": scheduler.state_dict(),
+                "trainer": trainer.state_dict(),
+                "rng": rng_state(),
+                "ledger": ledger,
+                "journal": journal,
+            })
+            for record in records:
+                journal_file.write(json.dumps(record) + "\n")
+            journal_file.flush()
+            bar.update(sum(r["steps"] for r in records))
+            bar.set_postfix(trials=ledger["n_trials"], bracket=trials[-1].bracket, rung=trials[-1].rung,
+                            best=f"{scheduler.best()[1]:.1f}")
 
     best_trial, best_score = scheduler.best()
     best_design = space.as_dict(best_trial.design)
@@ -148,14 +214,22 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
         "final_return_std": statistics.pstdev(final) if final else None,
         "final_returns": final,
         "final_error": final_error,
-        "n_failed_trials": n_failed,
-        "env_steps": env_steps,
+        "n_failed_trials": ledger["n_failed"],
+        "env_steps": ledger["env_steps"],
         "budget_steps": budget,
         "steps_per_unit": spu,
-        "n_trials": n_trials,
+        "n_trials": ledger["n_trials"],
+        "search_wall_time_s": round(ledger["wall_time_s"], 3),
         "wall_time_s": round(time.perf_counter() - start, 3),
     }
     (run_dir / "best_design.json").write_text(json.dumps(best_design, indent=2) + "\n")
     torch.save(trainer.state_dict(), run_dir / "policy.pt")
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _write_journal(path: Path, records: list[dict]) -> None:
+    """(Re)writes ``trials.jsonl`` with the checkpointed trials (dropping any of a cut-off rung)."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
+    os.replace(tmp, path)

@@ -9,24 +9,76 @@ from __future__ import annotations
 
 import logging
 import sys
+from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
-from ecode.runner import run
+from ecode.checkpoint import load_checkpoint
+from ecode.runner import CHECKPOINT, run
 
 log = logging.getLogger("ecode")
+CONF = Path(__file__).parent / "conf"
+GROUPS = ("env", "scheduler", "ppo")
+
+# hydra.run.dir: the resume= directory when one is given, else the default run directory
+OmegaConf.register_new_resolver("ecode_run_dir", lambda resume, default: resume or default, replace=True)
+
+
+def group_choices(group: str) -> list[str]:
+    """The options of a config group (``conf/<group>/*.yaml``)."""
+    return sorted(p.stem for p in (CONF / group).glob("*.yaml"))
+
+
+def check_group_overrides(argv: list[str]) -> None:
+    """Raises ValueError for a config-group override (``env=...``) naming an option that does not exist.
+
+    Hydra would answer with a multi-line error and a traceback hint; this names
+    the bad value and what is allowed. Sweeps (``env=a,b``) are checked value by
+    value; sweep functions (``choice(...)``) are left to Hydra.
+    """
+    for arg in argv:
+        group, sep, value = arg.lstrip("+~").partition("=")
+        if not sep or group not in GROUPS or "(" in value or value.startswith("$"):
+            continue
+        allowed = group_choices(group)
+        for option in value.split(","):
+            if option not in allowed:
+                raise ValueError(f"{group}={option} is unknown: choose from {', '.join(allowed)}")
+
+
+def _adopt_resumed_config(cfg: DictConfig, run_dir: str) -> DictConfig:
+    """With ``resume=<dir>`` and no other overrides, the run continues with its own config."""
+    overrides = [o for o in HydraConfig.get().overrides.task
+                 if not o.startswith(("resume=", "progress=", "logger=", "hydra."))]
+    checkpoint = Path(run_dir) / CHECKPOINT
+    if overrides or not checkpoint.exists():
+        return cfg
+    saved = OmegaConf.create(load_checkpoint(checkpoint)["config"])
+    for key in ("progress", "logger"):
+        saved[key] = cfg[key]
+    saved["resume"] = cfg.resume
+    OmegaConf.save(saved, Path(run_dir) / ".hydra" / "config.yaml")
+    return saved
 
 
 @hydra.main(version_base=None, config_path="conf", config_name="config")
-def main(cfg: DictConfig) -> dict:
+def _main(cfg: DictConfig) -> dict:
     run_dir = HydraConfig.get().runtime.output_dir
     try:
+        if cfg.get("resume"):
+            if not (Path(cfg.resume) / CHECKPOINT).exists():
+                raise ValueError(f"resume={cfg.resume} is invalid: it holds no {CHECKPOINT} to resume from")
+            cfg = _adopt_resumed_config(cfg, run_dir)
         summary = run(cfg, run_dir)
     except ValueError as error:  # bad input: one line, no traceback
         print(f"ecode: error: {error}", file=sys.stderr)
         sys.exit(2)
+    except KeyboardInterrupt:
+        print(f"ecode: interrupted: {run_dir}/{CHECKPOINT} holds the search up to its last completed trial; "
+              "run the same command again to resume", file=sys.stderr)
+        sys.exit(130)
     nan = float("nan")
     log.info(
         "best design %s score %.2f | final return %.2f ± %.2f | %d env steps in %.1f s -> %s",
@@ -36,6 +88,16 @@ def main(cfg: DictConfig) -> dict:
         summary["env_steps"], summary["wall_time_s"], run_dir,
     )
     return summary
+
+
+def main() -> None:
+    """``python -m ecode.train [overrides]``: checks the group choices, then runs Hydra."""
+    try:
+        check_group_overrides(sys.argv[1:])
+    except ValueError as error:
+        print(f"ecode: error: {error}", file=sys.stderr)
+        sys.exit(2)
+    _main()
 
 
 if __name__ == "__main__":

@@ -1,21 +1,12 @@
 """Tiny-budget runs of the real CLI (`python -m ecode.train`)."""
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-# A schedule of 12 resource units (M=3, eta=3) and 64-frame PPO batches: a whole search in seconds.
-TINY = ["scheduler.search.max_resource=3", "ppo.num_envs=2", "ppo.frames_per_batch=64", "ppo.min_steps_per_env=32",
-        "ppo.minibatch_size=32", "ppo.epochs=1", "budget.total_steps=1600", "final_eval_episodes=2", "progress=false"]
+from tests.cli import TINY, cli
+
 SUMMARY_KEYS = {"env", "scheduler", "seed", "best_design", "best_score", "final_return_mean", "final_return_std",
                 "env_steps", "budget_steps", "wall_time_s", "n_trials"}
-
-
-def cli(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "ecode.train", *args], cwd=cwd, capture_output=True, text=True)
 
 
 @pytest.mark.slow

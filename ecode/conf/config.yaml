@@ -14,12 +14,14 @@ concurrent_trials: true              # shared UPN: train the trials of a rung to
 torch_threads: 1                      # small MLPs on few cores train fastest on one thread
 progress: true                        # tqdm bar (env steps, trials)
 logger: csv                           # TorchRL logger for per-trial metrics: csv | tensorboard | wandb | ""
+resume: null                          # a run directory to continue (default: the run directory below, if it holds a checkpoint)
 
 hydra:
   job:
     chdir: false
   run:
-    dir: runs/${env.name}/${scheduler.name}/seed${seed}_${now:%Y%m%d-%H%M%S}
+    # one directory per (env, scheduler, seed): running the same command again resumes it
+    dir: ${ecode_run_dir:${resume},runs/${env.name}/${scheduler.name}/seed${seed}}
   sweep:
     dir: multirun/${now:%Y%m%d-%H%M%S}
     subdir: ${env.name}_${scheduler.name}_seed${seed}

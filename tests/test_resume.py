@@ -1,0 +1,136 @@
+"""Checkpoints: a run killed at any moment and resumed ends exactly as an uninterrupted one."""
+import errno
+import json
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+import ecode.checkpoint
+from ecode.checkpoint import CheckpointError, load_checkpoint
+from ecode.runner import run
+from tests.cli import ROOT, cli
+
+# HyperBand with per-design policies: one checkpoint per trial, 22 trials (M=9, eta=3), a few seconds.
+SEARCH = ["env=acrobot", "scheduler=hyperband", "scheduler.search.max_resource=9", "ppo.num_envs=2",
+          "ppo.frames_per_batch=64", "ppo.min_steps_per_env=32", "ppo.minibatch_size=32", "ppo.epochs=1",
+          "budget.total_steps=5000", "final_eval_episodes=2", "progress=false"]
+VOLATILE = {"wall_time_s", "update_time_s", "search_wall_time_s"}
+
+
+@pytest.fixture(autouse=True)
+def _keep_torch_threads():
+    threads = torch.get_num_threads()  # run() sets cfg.torch_threads for the process
+    yield
+    torch.set_num_threads(threads)
+
+
+def outcome(run_dir: Path) -> tuple[list[dict], dict]:
+    """trials.jsonl and summary.json without their wall times."""
+    trials = [json.loads(line) for line in (run_dir / "trials.jsonl").read_text().splitlines()]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    strip = lambda d: {k: v for k, v in d.items() if k not in VOLATILE}  # noqa: E731
+    return [strip(t) for t in trials], strip(summary)
+
+
+def completed_trials(run_dir: Path) -> int:
+    path = run_dir / "trials.jsonl"
+    return len(path.read_text().splitlines()) if path.exists() else 0
+
+
+@pytest.fixture(scope="module")
+def reference_dir(tmp_path_factory) -> Path:
+    run_dir = tmp_path_factory.mktemp("uninterrupted")
+    out = cli(*SEARCH, f"hydra.run.dir={run_dir}")
+    assert out.returncode == 0, out.stderr
+    return run_dir
+
+
+@pytest.fixture(scope="module")
+def reference(reference_dir) -> tuple[list[dict], dict]:
+    return outcome(reference_dir)
+
+
+def test_killed_and_resumed_runs_end_identical(reference, tmp_path):
+    trials, summary = reference
+    assert len(trials) == 22 and summary["n_trials"] == 22
+    rng = random.Random(0)
+    interruptions = []
+    # SIGKILL twice and SIGINT once, each at a random moment after a further trial completed
+    for sig, after in ((signal.SIGKILL, 2), (signal.SIGKILL, 9), (signal.SIGINT, 15)):
+        proc = subprocess.Popen([sys.executable, "-m", "ecode.train", *SEARCH, f"hydra.run.dir={tmp_path}"],
+                                cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120
+        while completed_trials(tmp_path) < after and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
+        time.sleep(rng.uniform(0, 0.02))
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+        interruptions.append((sig, proc.returncode, completed_trials(tmp_path)))
+        if sig == signal.SIGINT and proc.returncode == 130:
+            assert "interrupted" in err and "resume" in err and "Traceback" not in err
+    # every interruption happened mid-run, after some trials were checkpointed
+    assert all(0 < done < 22 for _, _, done in interruptions), interruptions
+    assert [rc for _, rc, _ in interruptions][:2] == [-signal.SIGKILL] * 2
+    out = cli(*SEARCH, f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 0, out.stderr
+    assert "resuming" in out.stdout + out.stderr
+    resumed_trials, resumed_summary = outcome(tmp_path)
+    assert resumed_trials == trials
+    assert resumed_summary == summary
+
+
+def test_resume_option_continues_a_run_with_its_own_config(reference, tmp_path):
+    proc = subprocess.Popen([sys.executable, "-m", "ecode.train", *SEARCH, f"hydra.run.dir={tmp_path}"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    while completed_trials(tmp_path) < 3 and proc.poll() is None:
+        time.sleep(0.005)
+    proc.kill()
+    proc.communicate()
+    out = cli(f"resume={tmp_path}", "progress=false")  # no other overrides: the checkpoint's config
+    assert out.returncode == 0, out.stderr
+    assert outcome(tmp_path) == reference
+
+
+def _config():
+    with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
+        return compose("config", overrides=[*SEARCH, "logger="])
+
+
+def test_a_failed_checkpoint_write_keeps_the_previous_checkpoint(reference, tmp_path, monkeypatch):
+    cfg = _config()
+    real_save, calls = torch.save, []
+
+    def full_disk_on_the_fourth_write(obj, f, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 4:
+            f.write(b"partial")
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_save(obj, f, *args, **kwargs)
+
+    monkeypatch.setattr(ecode.checkpoint.torch, "save", full_disk_on_the_fourth_write)
+    with pytest.raises(CheckpointError, match="No space left on device.*previous checkpoint is intact"):
+        run(cfg, tmp_path)
+    assert load_checkpoint(tmp_path / "checkpoint.pt")["ledger"]["n_trials"] == 3
+    assert not list(tmp_path.glob(".*.tmp"))
+    monkeypatch.setattr(ecode.checkpoint.torch, "save", real_save)
+    run(cfg, tmp_path)  # resumes after trial 3
+    assert outcome(tmp_path) == reference
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage", "empty"])
+def test_a_corrupt_checkpoint_is_refused(reference_dir, tmp_path, damage):
+    data = (reference_dir / "checkpoint.pt").read_bytes()
+    path = tmp_path / "checkpoint.pt"
+    path.write_bytes({"truncate": data[: len(data) // 2], "garbage": b"not a checkpoint", "empty": b""}[damage])
+    out = cli(*SEARCH, f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "corrupt or truncated" in lines[0] and "refusing to start over" in lines[0]
+    assert path.read_bytes() != data  # left as it was found, for the user to inspect

@@ -1,13 +1,14 @@
 """PPO update settings: throughput and learning, measured on one design.
 
 Usage:
-    python benchmarks/ppo_settings.py [--env hopper] [--steps 200000] [--backend batched]
-                                      [--out benchmarks/results/ppo_settings]
+    python -m benchmarks.ppo_settings [--env hopper] [--steps 300000] [--seeds 0 1 2] [--backend batched]
+                                      [--nthread 1] [--out benchmarks/results/ppo_settings]
 
-Trains the env's default design with ``PPOTrainer`` for ``--steps`` env steps (in trials of 45k steps,
-one policy) under several (epochs, minibatch, frames per batch) settings, starting from the env's
-``conf/ppo/<env>.yaml``, and reports env steps per second, the share of time in PPO updates and the
-mean return of the last training episodes. Writes ``<out>.json`` and ``<out>.md``.
+Trains the env's default design with ``PPOTrainer`` for ``--steps`` env steps per seed (in trials of
+45k steps, one policy, as ECoDe's mid-size trials) under several (num_envs, epochs, minibatch, frames
+per batch) settings, starting from the env's ``conf/ppo/<env>.yaml``, and reports env steps per
+second, the share of time in PPO updates and the score of the last trial (mean return of its last
+10 training episodes), mean and std over seeds. Writes ``<out>.json`` and ``<out>.md``.
 """
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ import functools
 import json
 import os
 import platform
+import statistics
 import time
 from pathlib import Path
 
@@ -28,48 +30,65 @@ from ecode.upn import PPOTrainer
 
 ROOT = Path(__file__).resolve().parents[1]
 SETTINGS = [
-    {"epochs": 10, "minibatch_size": 256, "frames_per_batch": 2048},   # conf/ppo/mujoco.yaml
-    {"epochs": 10, "minibatch_size": 1024, "frames_per_batch": 4096},
-    {"epochs": 5, "minibatch_size": 1024, "frames_per_batch": 4096},
+    {"num_envs": 16, "epochs": 10, "minibatch_size": 256, "frames_per_batch": 2048},  # the first conf/ppo/mujoco.yaml
+    {"num_envs": 64, "epochs": 10, "minibatch_size": 256, "frames_per_batch": 2048},
+    {"num_envs": 64, "epochs": 10, "minibatch_size": 512, "frames_per_batch": 4096},
+    {"num_envs": 64, "epochs": 10, "minibatch_size": 1024, "frames_per_batch": 4096},
+    {"num_envs": 64, "epochs": 5, "minibatch_size": 512, "frames_per_batch": 4096},
 ]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="hopper")
-    parser.add_argument("--steps", type=int, default=200_000)
+    parser.add_argument("--steps", type=int, default=300_000)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--backend", default="batched")
+    parser.add_argument("--nthread", type=int, default=1, help="physics threads of the batched backend")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "ppo_settings"))
     args = parser.parse_args()
     torch.set_num_threads(1)
     base = ppo_config(args.env)
     design = get_design_space(args.env).default
     rows = []
+    env_kwargs = {"backend": args.backend}
+    if args.backend == "batched":
+        env_kwargs["nthread"] = args.nthread
     for setting in SETTINGS:
         cfg = dataclasses.replace(base, **setting)
-        trainer = PPOTrainer(functools.partial(make_env, args.env, backend=args.backend), cfg, seed=0)
-        start, steps, update, last = time.perf_counter(), 0, 0.0, None
-        while steps < args.steps:
-            last = trainer.train(design, 45_000)
-            steps += last.steps
-            update += last.update_time_s
-        wall = time.perf_counter() - start
-        row = {**setting, "steps": steps, "steps_per_s": steps / wall, "update_share": update / wall,
-               "final_score": last.score}
+        steps, wall, update, scores = 0, 0.0, 0.0, []
+        for seed in args.seeds:
+            trainer = PPOTrainer(functools.partial(make_env, args.env, **env_kwargs), cfg, seed=seed)
+            torch.manual_seed(seed)
+            start, done, last = time.perf_counter(), 0, None
+            while done < args.steps:
+                last = trainer.train(design, 45_000)
+                done += last.steps
+                update += last.update_time_s
+            wall += time.perf_counter() - start
+            steps += done
+            scores.append(last.score)
+        row = {**setting, "seeds": args.seeds, "steps_per_seed": steps // len(args.seeds), "steps_per_s": steps / wall,
+               "update_share": update / wall, "scores": scores, "score_mean": statistics.mean(scores),
+               "score_std": statistics.pstdev(scores)}
         rows.append(row)
         print(json.dumps(row), flush=True)
     machine = (f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python {platform.python_version()}, "
                f"one torch thread; load average at the end {os.getloadavg()[0]:.2f}")
-    command = f"python -m benchmarks.ppo_settings --env {args.env} --steps {args.steps} --backend {args.backend}"
+    command = (f"python -m benchmarks.ppo_settings --env {args.env} --steps {args.steps} "
+               f"--seeds {' '.join(map(str, args.seeds))} --backend {args.backend} --nthread {args.nthread}")
     out = Path(args.out)
     out.with_suffix(".json").write_text(json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2) + "\n")
-    lines = [f"# PPO update settings on {args.env} (default design, {args.steps:,} steps)", "", f"Machine: {machine}.", "",
+    lines = [f"# PPO update settings on {args.env} (default design, {args.steps:,} steps per seed)", "",
+             f"Machine: {machine}.", "",
              f"Produced by `{command}`; other settings from `conf/ppo/{args.env}.yaml`. Score: mean return of the "
-             "last 10 training episodes of the last 45k-step trial (one seed: a rough learning signal).", "",
-             "| epochs | minibatch | frames per batch | env steps / s | time in updates | score |", "|---|---|---|---|---|---|"]
+             f"last 10 training episodes of the last 45k-step trial, mean ± std over {len(args.seeds)} seeds.", "",
+             "| num_envs | epochs | minibatch | frames per batch | env steps / s | time in updates | score | per seed |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['epochs']} | {r['minibatch_size']} | {r['frames_per_batch']} | {r['steps_per_s']:,.0f} | "
-                     f"{r['update_share']:.0%} | {r['final_score']:.1f} |")
+        lines.append(f"| {r['num_envs']} | {r['epochs']} | {r['minibatch_size']} | {r['frames_per_batch']} | "
+                     f"{r['steps_per_s']:,.0f} | {r['update_share']:.0%} | {r['score_mean']:.1f} ± {r['score_std']:.1f} | "
+                     f"{' / '.join(f'{x:.0f}' for x in r['scores'])} |")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
 
 

@@ -60,8 +60,10 @@ def build(cfg: DictConfig):
     """Instantiate ``(space, scheduler, trainer, steps_per_unit)`` from a run config."""
     space = get_design_space(cfg.env.name)
     env_kwargs = OmegaConf.to_container(cfg.env.kwargs, resolve=True)
-    if cfg.env.get("backend") is not None:  # MuJoCo envs: env.backend=gymnasium|batched
+    if cfg.env.get("backend") is not None:  # MuJoCo envs: env.backend=batched|gymnasium
         env_kwargs["backend"] = cfg.env.backend
+        if cfg.env.backend == "batched":
+            env_kwargs["nthread"] = int(cfg.env.get("nthread", 1))
     env_fn = functools.partial(make_env, cfg.env.name, **env_kwargs)
     try:
         scheduler = instantiate(cfg.scheduler.search, space=space, seed=cfg.seed)

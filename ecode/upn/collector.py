@@ -30,6 +30,9 @@ from ecode.upn.networks import UPNSampler
 
 __all__ = ["FastCollector", "check_fast_collectable", "fast_collectable"]
 
+# what a step's output contributes to a batch's "next" entries (the observation under its own name)
+_STEP_KEYS = ("next_observation", "reward", "done", "terminated", "truncated")
+
 
 def check_fast_collectable(env) -> None:
     """Raises ValueError unless ``env`` is a batched base env under a :class:`DesignConditioning` only."""
@@ -102,47 +105,32 @@ class FastCollector:
         first = env.reset()
         obs, design = first["observation"], first["design"]
         episode_reward = torch.zeros(n, 1)
-        # The carried input of a step is built once and its action replaced in place,
-        # as TorchRL's step_mdp would carry it, minus the key bookkeeping.
         for _ in range(self.iterations):
-            with torch.no_grad():
-                action0, log_prob0 = sample(obs, design)
-            buf = {
-                "observation": obs.new_empty((n, steps, *obs.shape[1:])),
-                "action": action0.new_empty((n, steps, *action0.shape[1:])),
-                "action_log_prob": log_prob0.new_empty((n, steps, *log_prob0.shape[1:])),
-            }
-            nxt = {key: None for key in ("observation", "reward", "done", "terminated", "truncated")}
-            ep = torch.empty(n, steps, 1)
+            buffers: dict = {}  # key -> [n, steps, ...], allocated at the first step
             for t in range(steps):
-                if t:
-                    with torch.no_grad():
-                        action0, log_prob0 = sample(obs, design)
-                buf["observation"][:, t] = obs
-                buf["action"][:, t] = action0
-                buf["action_log_prob"][:, t] = log_prob0
-                out = base._step(TensorDict({"action": action0}, batch_size=env.batch_size))
-                for key in nxt:
-                    value = out.get(key)
-                    if nxt[key] is None:
-                        nxt[key] = value.new_empty((n, steps, *value.shape[1:]))
-                    nxt[key][:, t] = value
-                reward = out.get("reward")
+                with torch.no_grad():
+                    action, log_prob = sample(obs, design)
+                out = base._step(TensorDict({"action": action}, batch_size=env.batch_size))
+                reward, done = out.get("reward"), out.get("done")
                 episode_reward = episode_reward + reward
-                ep[:, t] = episode_reward
-                done = out.get("done")
-                obs = out.get("observation")
+                row = {"observation": obs, "action": action, "action_log_prob": log_prob,
+                       "episode_reward": episode_reward, "next_observation": out.get("observation"),
+                       **{key: out.get(key) for key in _STEP_KEYS[1:]}}
+                for key, value in row.items():
+                    buf = buffers.get(key)
+                    if buf is None:
+                        buf = buffers[key] = value.new_empty((n, steps, *value.shape[1:]))
+                    buf[:, t] = value
+                obs = row["next_observation"]
                 if done.any():
                     reset = base._reset(TensorDict({"_reset": done}, batch_size=env.batch_size))
                     obs = torch.where(done, reset.get("observation"), obs)
                     episode_reward = episode_reward.masked_fill(done, 0.0)
+            nxt = {key: buffers.pop(key) for key in _STEP_KEYS}
+            nxt["observation"] = nxt.pop("next_observation")
+            nxt["episode_reward"] = buffers.pop("episode_reward")
             if self.reward_scale != 1.0:
                 nxt["reward"] = nxt["reward"] * self.reward_scale
-            designs = design.unsqueeze(1).expand(n, steps, *design.shape[1:])
-            nxt["design"] = designs
-            nxt["episode_reward"] = ep
-            zeros = torch.zeros(n, steps, 1, dtype=torch.bool)
-            yield TensorDict(
-                {**buf, "design": designs, "done": zeros, "terminated": zeros, "truncated": zeros, "next": nxt},
-                batch_size=[n, steps],
-            )
+            nxt["design"] = designs = design.unsqueeze(1).expand(n, steps, *design.shape[1:])
+            flags = {key: torch.zeros(n, steps, 1, dtype=torch.bool) for key in ("done", "terminated", "truncated")}
+            yield TensorDict({**buffers, "design": designs, **flags, "next": nxt}, batch_size=[n, steps])

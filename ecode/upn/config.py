@@ -19,6 +19,12 @@ class PPOConfig:
     episodes finish inside the trial and its score (the mean return of its last
     ``score_episodes`` completed episodes) is measured.
 
+    ``collector`` picks how batches are gathered: ``"fast"``
+    (:class:`~ecode.upn.collector.FastCollector`, on the env's own batched
+    ``_step``), ``"torchrl"`` (TorchRL's ``Collector``; the same batches, slower)
+    or ``"auto"`` (fast where the env allows it, i.e. no transforms besides
+    :class:`~ecode.envs.DesignConditioning`).
+
     Examples:
         >>> cfg = PPOConfig(num_envs=8, frames_per_batch=256)
         >>> cfg.epochs

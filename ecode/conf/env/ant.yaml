@@ -2,5 +2,6 @@
 # Design space: ecode/envs/mujoco/robots/ant.yaml.
 name: ant
 budget_steps: 2_840_000
-backend: gymnasium       # gymnasium (reference: gymnasium v5 env objects) | batched (native batched MuJoCo, same numbers)
+backend: batched         # batched (native batched MuJoCo) | gymnasium (the reference: gymnasium v5 env objects); same numbers
+nthread: 2               # backend=batched: threads stepping the physics (1 on a busy machine)
 kwargs: {}

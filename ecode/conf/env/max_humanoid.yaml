@@ -2,5 +2,6 @@
 # Design space: ecode/envs/mujoco/robots/max_humanoid.yaml.
 name: max_humanoid
 budget_steps: 10_200_000
-backend: gymnasium       # gymnasium (reference: gymnasium v5 env objects) | batched (native batched MuJoCo, same numbers)
+backend: batched         # batched (native batched MuJoCo) | gymnasium (the reference: gymnasium v5 env objects); same numbers
+nthread: 2               # backend=batched: threads stepping the physics (1 on a busy machine)
 kwargs: {}

@@ -2,7 +2,7 @@
 defaults:
   - default
   - _self_
-num_envs: 16
+num_envs: 64                   # sub-envs per design (fewer for short trials); 16 learned the same (benchmarks/results/ppo_settings.md)
 frames_per_batch: 2048
 min_steps_per_env: null        # = the env's 1000-step episode limit
 epochs: 10

@@ -1,0 +1,232 @@
+"""``python -m ecode.report <run or sweep dirs>``: the paper's tables (and plots) from finished runs.
+
+Reads every ``summary.json`` (and its ``trials.jsonl``) under the given
+directories and writes a markdown report:
+
+* **Table 2** shape: final return, mean ± standard error over seeds, per env ×
+  scheduler, with the number of seeds and the budget, and the paper's numbers;
+* **Welch's t-test** of ECoDe against each baseline per env (two-sided p-value);
+* **Table 3** shape: CartPole's best pole length per budget (710K, 2.13M, 2.84M);
+* **Table 4** shape: wall time per run, beside the paper's 64-core run times;
+* with ``--plots DIR``: PNG figures (best-so-far score against env steps per
+  scheduler, one run's bracket/rung diagram, design parameters against score,
+  the score of each trial over the search).
+
+Example::
+
+    python -m ecode.train -m env=cartpole scheduler=random_search,hyperband,ecode seed=range(0,3)
+    python -m ecode.report multirun/ --out report.md --plots figures/
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["PAPER_FINAL_RETURN", "Run", "find_runs", "main", "report", "welch_p_value"]
+
+SCHEDULERS = ("random_search", "hyperband", "ecode")
+LABELS = {"random_search": "RandomSearch", "hyperband": "HyperBand", "ecode": "ECoDe"}
+ENVS = ("cartpole", "acrobot", "hopper", "walker2d", "ant", "humanoid", "ant_broken", "max_humanoid")
+#: the paper's Table 2: final return, mean ± standard error over 10 seeds
+PAPER_FINAL_RETURN = {
+    "random_search": {"cartpole": (328.4, 4.7), "acrobot": (-434.6, 2.9), "hopper": (587.1, 21.2),
+                      "walker2d": (138.3, 3.7), "ant": (-1183.1, 22.1), "humanoid": (774.1, 28.8)},
+    "hyperband": {"cartpole": (432.3, 9.1), "acrobot": (-33.2, 7.6), "hopper": (823.8, 28.4),
+                  "walker2d": (428.7, 4.1), "ant": (-33.4, 2.7), "humanoid": (856.8, 18.8)},
+    "ecode": {"cartpole": (464.1, 7.9), "acrobot": (-12.9, 2.4), "hopper": (1089.4, 7.1),
+              "walker2d": (3297.4, 179.6), "ant": (3419.1, 128.2), "humanoid": (4110.3, 179.5)},
+}
+#: the paper's Table 3: CartPole pole length (mean ± SE) per budget
+PAPER_POLE_LENGTH = {
+    "random_search": {710_000: (1.51, 0.1), 2_130_000: (1.55, 0.1), 2_840_000: (1.86, 0.1)},
+    "hyperband": {710_000: (1.11, 0.2), 2_130_000: (1.17, 0.1), 2_840_000: (1.11, 0.2)},
+    "ecode": {710_000: (1.45, 0.1), 2_130_000: (1.5, 0.1), 2_840_000: (1.34, 0.1)},
+}
+#: the paper's Table 4: ECoDe run time on 64 cores, hours
+PAPER_HOURS = {"cartpole": 35 / 60, "acrobot": 45 / 60, "hopper": 1.5, "walker2d": 1.5, "ant": 6.75,
+               "humanoid": 8.5, "max_humanoid": 9.0}
+
+
+@dataclass
+class Run:
+    """One finished run: its directory, ``summary.json`` and ``trials.jsonl``."""
+
+    path: Path
+    summary: dict
+    trials: list[dict] = field(default_factory=list)
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        return self.summary["env"], self.summary["scheduler"], int(self.summary["budget_steps"])
+
+
+def find_runs(dirs: Iterable[str | Path]) -> list[Run]:
+    """Every run (a directory with ``summary.json``) under ``dirs``, sorted by env, scheduler, budget, seed."""
+    runs = []
+    for root in dirs:
+        root = Path(root)
+        if not root.exists():
+            raise ValueError(f"{root} does not exist: give run or sweep directories")
+        for summary_path in sorted(root.rglob("summary.json")):
+            summary = json.loads(summary_path.read_text())
+            journal = summary_path.with_name("trials.jsonl")
+            trials = [json.loads(line) for line in journal.read_text().splitlines()] if journal.exists() else []
+            runs.append(Run(summary_path.parent, summary, trials))
+    if not runs:
+        raise ValueError(f"no summary.json under {', '.join(map(str, dirs))}: no finished runs to report")
+    order = {name: i for i, name in enumerate(SCHEDULERS)}
+    return sorted(runs, key=lambda r: (*_env_order(r.key[0]), order.get(r.key[1], 99), r.key[2], r.summary["seed"]))
+
+
+def _env_order(env: str) -> tuple[int, str]:
+    return (ENVS.index(env) if env in ENVS else len(ENVS), env)
+
+
+def mean_se(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and standard error of the mean (0 for a single value)."""
+    mean = statistics.fmean(values)
+    se = statistics.stdev(values) / math.sqrt(len(values)) if len(values) > 1 else 0.0
+    return mean, se
+
+
+def welch_p_value(a: Sequence[float], b: Sequence[float]) -> float | None:
+    """Two-sided p-value of Welch's t-test (unequal variances); None with fewer than 2 values a side.
+
+    Examples:
+        >>> round(welch_p_value([1.0, 2.0, 3.0, 4.0], [3.0, 4.0, 5.0, 6.0]), 3)
+        0.071
+    """
+    if len(a) < 2 or len(b) < 2:
+        return None
+    from scipy import stats
+
+    if statistics.pvariance(a) == 0 and statistics.pvariance(b) == 0:
+        return 1.0 if statistics.fmean(a) == statistics.fmean(b) else 0.0
+    return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
+
+
+def _budget(steps: int) -> str:
+    return f"{steps / 1e6:.2f}M" if steps >= 100_000 else f"{steps:,}"
+
+
+def _fmt(mean_and_se: tuple[float, float] | None, digits: int = 1) -> str:
+    if mean_and_se is None:
+        return "–"
+    mean, se = mean_and_se
+    return f"{mean:.{digits}f} ± {se:.{digits}f}"
+
+
+def _finals(runs: list[Run]) -> list[float]:
+    return [r.summary["final_return_mean"] for r in runs if r.summary.get("final_return_mean") is not None]
+
+
+def _group(runs: list[Run]) -> dict[tuple[str, str, int], list[Run]]:
+    groups: dict[tuple[str, str, int], list[Run]] = {}
+    for run in runs:
+        groups.setdefault(run.key, []).append(run)
+    return groups
+
+
+def report(runs: list[Run]) -> str:
+    """The markdown report of ``runs``."""
+    groups = _group(runs)
+    envs = sorted({k[0] for k in groups}, key=_env_order)
+    schedulers = [s for s in SCHEDULERS if any(k[1] == s for k in groups)]
+    schedulers += sorted({k[1] for k in groups} - set(schedulers))
+    lines = ["# ecode results", "", f"{len(runs)} runs. Final return: deterministic episodes of each run's best design "
+             "under its final policy; mean ± standard error over seeds (n = seeds). Paper: ECoDe paper Table 2 "
+             "(10 seeds).", ""]
+
+    def budget_of(env: str, scheduler: str) -> int | None:
+        budgets = sorted(b for (e, s, b) in groups if e == env and s == scheduler)
+        return budgets[-1] if budgets else None  # the largest budget is the env's main table
+
+    lines += ["## Final return (Table 2)", "", "| scheduler | " + " | ".join(envs) + " |",
+              "|---|" + "---|" * len(envs)]
+    for scheduler in schedulers:
+        cells = []
+        for env in envs:
+            budget = budget_of(env, scheduler)
+            finals = _finals(groups.get((env, scheduler, budget), [])) if budget else []
+            paper = PAPER_FINAL_RETURN.get(scheduler, {}).get(env)
+            cell = f"{_fmt(mean_se(finals))} (n={len(finals)}, {_budget(budget)})" if finals else "–"
+            cells.append(cell + (f"; paper {_fmt(paper)}" if paper else ""))
+        lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
+    lines.append("")
+
+    if "ecode" in schedulers:
+        lines += ["## ECoDe against each baseline (Welch's t-test, two-sided)", "",
+                  "| env | baseline | ECoDe | baseline | ECoDe better | p |", "|---|---|---|---|---|---|"]
+        for env in envs:
+            budget = budget_of(env, "ecode")
+            ours = _finals(groups.get((env, "ecode", budget), [])) if budget else []
+            for baseline in schedulers:
+                theirs = _finals(groups.get((env, baseline, budget), [])) if baseline != "ecode" and budget else []
+                if not ours or not theirs:
+                    continue
+                p = welch_p_value(ours, theirs)
+                better = statistics.fmean(ours) > statistics.fmean(theirs)
+                lines.append(f"| {env} | {LABELS.get(baseline, baseline)} | {_fmt(mean_se(ours))} | "
+                             f"{_fmt(mean_se(theirs))} | {'yes' if better else 'no'} | "
+                             f"{'–' if p is None else f'{p:.3g}'} |")
+        lines.append("")
+
+    cartpole = {k: v for k, v in groups.items() if k[0] == "cartpole"}
+    if cartpole:
+        budgets = sorted({k[2] for k in cartpole} | set(PAPER_POLE_LENGTH["ecode"]))
+        lines += ["## CartPole pole length per budget (Table 3; configured optimum 1.425)", "",
+                  "| scheduler | " + " | ".join(_budget(b) for b in budgets) + " |",
+                  "|---|" + "---|" * len(budgets)]
+        for scheduler in schedulers:
+            cells = []
+            for budget in budgets:
+                lengths = [r.summary["best_design"]["pole_length"] for r in cartpole.get(("cartpole", scheduler, budget), [])]
+                paper = PAPER_POLE_LENGTH.get(scheduler, {}).get(budget)
+                cell = f"{_fmt(mean_se(lengths), 3)} (n={len(lengths)})" if lengths else "–"
+                cells.append(cell + (f"; paper {_fmt(paper, 2)}" if paper else ""))
+            lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
+        lines.append("")
+
+    lines += ["## Wall time per run (Table 4)", "",
+              "| env | scheduler | budget | runs | minutes per run (mean ± SE) | paper ECoDe (64 cores) |",
+              "|---|---|---|---|---|---|"]
+    for (env, scheduler, budget), group in groups.items():
+        minutes = [r.summary.get("search_wall_time_s", r.summary["wall_time_s"]) / 60 for r in group]
+        paper = PAPER_HOURS.get(env) if scheduler == "ecode" else None
+        lines.append(f"| {env} | {LABELS.get(scheduler, scheduler)} | {budget:,} | {len(group)} | "
+                     f"{_fmt(mean_se(minutes))} | {'' if paper is None else f'{paper * 60:.0f} min'} |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m ecode.report", description=__doc__.split("\n\n")[0])
+    parser.add_argument("dirs", nargs="+", help="run or sweep directories (searched for summary.json)")
+    parser.add_argument("--out", help="write the markdown here (default: print it)")
+    parser.add_argument("--plots", help="write PNG figures into this directory")
+    args = parser.parse_args(argv)
+    try:
+        runs = find_runs(args.dirs)
+        text = report(runs)
+        if args.plots:
+            from ecode.plots import plot_all
+
+            figures = plot_all(runs, args.plots)
+            text += "\n## Figures\n\n" + "\n".join(f"![{p.stem}]({p})" for p in figures) + "\n"
+    except ValueError as error:
+        print(f"ecode.report: error: {error}", file=sys.stderr)
+        sys.exit(2)
+    if args.out:
+        Path(args.out).write_text(text)
+    else:
+        print(text)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,73 @@
+"""Sweeps through Hydra's launchers, then `python -m ecode.report` on them."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from ecode.report import find_runs, report, welch_p_value
+from tests.cli import ROOT, TINY, cli
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    """A 2 schedulers x 2 seeds CartPole sweep run by the joblib launcher (two at a time)."""
+    sweep_dir = tmp_path_factory.mktemp("sweep")
+    out = cli("-m", "hydra/launcher=local", "scheduler=hyperband,ecode", "seed=range(0,2)",
+              f"hydra.sweep.dir={sweep_dir}", *TINY)
+    assert out.returncode == 0, out.stderr
+    return sweep_dir
+
+
+def test_sweep_directories_are_named_by_env_scheduler_and_seed(sweep):
+    names = sorted(p.name for p in sweep.iterdir() if p.is_dir())
+    assert names == ["cartpole_ecode_seed0", "cartpole_ecode_seed1", "cartpole_hyperband_seed0",
+                     "cartpole_hyperband_seed1"]
+    for name in names:
+        assert json.loads((sweep / name / "summary.json").read_text())["n_trials"] == 6
+
+
+@pytest.mark.slow
+def test_submitit_local_launcher_runs_a_sweep(tmp_path):
+    out = cli("-m", "hydra/launcher=submitit_local", "seed=range(0,2)", f"hydra.sweep.dir={tmp_path}", *TINY)
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in tmp_path.glob("cartpole_*")) == ["cartpole_ecode_seed0", "cartpole_ecode_seed1"]
+    assert all((tmp_path / f"cartpole_ecode_seed{s}" / "summary.json").exists() for s in (0, 1))
+
+
+def test_report_tables_and_plots(sweep, tmp_path):
+    out_md, figures = tmp_path / "report.md", tmp_path / "figures"
+    done = subprocess.run([sys.executable, "-m", "ecode.report", str(sweep), "--out", str(out_md),
+                           "--plots", str(figures)], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    text = out_md.read_text()
+    runs = find_runs([sweep])
+    ecode_finals = [r.summary["final_return_mean"] for r in runs if r.summary["scheduler"] == "ecode"]
+    mean = sum(ecode_finals) / 2
+    assert "## Final return (Table 2)" in text and f"{mean:.1f} ± " in text and "(n=2, 1,600); paper 464.1" in text
+    assert "| cartpole | HyperBand |" in text  # the t-test row
+    assert "## CartPole pole length per budget (Table 3" in text
+    assert "## Wall time per run (Table 4)" in text
+    pngs = sorted(p.name for p in figures.glob("*.png"))
+    assert pngs == ["best_so_far_cartpole.png", "brackets_cartpole_ecode_seed0.png",
+                    "brackets_cartpole_hyperband_seed0.png", "design_vs_score_cartpole.png",
+                    "search_cartpole_ecode_seed0.png", "search_cartpole_hyperband_seed0.png"]
+    assert all((figures / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for name in pngs)
+
+
+def test_report_of_a_directory_without_runs_is_a_one_line_error(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "ecode.report", str(tmp_path)], cwd=ROOT, capture_output=True,
+                          text=True)
+    assert done.returncode == 2
+    assert done.stderr.strip() == f"ecode.report: error: no summary.json under {tmp_path}: no finished runs to report"
+
+
+def test_welch_p_value_matches_the_textbook_case():
+    # t = -2.191, Welch-Satterthwaite df = 6: two-sided p = 0.0710
+    assert welch_p_value([1.0, 2.0, 3.0, 4.0], [3.0, 4.0, 5.0, 6.0]) == pytest.approx(0.0710, abs=1e-4)
+    assert welch_p_value([1.0], [2.0, 3.0]) is None
+
+
+def test_report_puts_the_paper_beside_our_numbers(sweep):
+    text = report(find_runs([sweep]))
+    assert "paper 432.3 ± 9.1" in text and "paper 464.1 ± 7.9" in text

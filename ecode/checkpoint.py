@@ -22,7 +22,7 @@ __all__ = ["CHECKPOINT_VERSION", "CheckpointError", "config_diff", "load_checkpo
            "save_checkpoint", "set_rng_state"]
 
 CHECKPOINT_VERSION = 1
-_REQUIRED = ("version", "config", "scheduler", "trainer", "rng", "ledger", "journal")
+_REQUIRED = ("version", "config", "scheduler", "trainer", "rng", "ledger", "journal", "best_weights")
 
 
 class CheckpointError(ValueError):

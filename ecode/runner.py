@@ -9,6 +9,7 @@ the best design and writes the run's results:
 * ``best_design.json`` — the best design, name -> value in its own units;
 * ``best_design.xml`` — for MuJoCo robots, the best design's compiled model (MJCF);
 * ``policy.pt`` — the final policy bank (trainer state);
+* ``best_policy.pt`` — the policy weights as they were when the best trial ended;
 * ``checkpoint.pt`` — the search state after the last completed trial (resume from it);
 * ``logs/`` — per-trial metrics through a TorchRL logger (CSV by default).
 """
@@ -48,6 +49,8 @@ from ecode.upn import PPOConfig, PPOTrainer
 
 log = logging.getLogger("ecode")
 CHECKPOINT = "checkpoint.pt"
+#: which policy the final evaluation of the best design uses
+FINAL_POLICIES = ("best", "last")
 
 
 def seed_everything(seed: int) -> None:
@@ -114,6 +117,8 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     by the stop is rerun from its start and its partial steps are not counted.
     """
     start = time.perf_counter()
+    if cfg.final_policy not in FINAL_POLICIES:
+        raise ValueError(f"final_policy={cfg.final_policy!r} is invalid: choose from {', '.join(FINAL_POLICIES)}")
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(int(cfg.torch_threads))
@@ -123,6 +128,7 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     ckpt_path = run_dir / CHECKPOINT
     ledger = {"env_steps": 0, "n_trials": 0, "n_failed": 0, "wall_time_s": 0.0}
     journal: list[dict] = []
+    best_weights = None  # the policy as it was when the best trial so far ended
     if ckpt_path.exists():
         saved = load_checkpoint(ckpt_path)
         diff = config_diff(saved["config"], config)
@@ -134,7 +140,7 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
         scheduler.load_state_dict(saved["scheduler"])
         trainer.load_state_dict(saved["trainer"])
         set_rng_state(saved["rng"])
-        ledger, journal = saved["ledger"], saved["journal"]
+        ledger, journal, best_weights = saved["ledger"], saved["journal"], saved["best_weights"]
         log.info("resuming %s after %d trials (%d env steps)", run_dir, ledger["n_trials"], ledger["env_steps"])
     _write_journal(run_dir / "trials.jsonl", journal)
     logger = get_logger(cfg.logger, logger_name=str(run_dir / "logs"), experiment_name="ecode")
@@ -178,6 +184,9 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
                 ledger["n_trials"] += 1
             ledger["wall_time_s"] += time.perf_counter() - tick
             journal.extend(records)
+            best_trial, _ = scheduler.best()
+            if any(t.trial_id == best_trial.trial_id for t in trials):
+                best_weights = trainer.weights(best_trial.design, best_trial.config_id)
             save_checkpoint(ckpt_path, {
                 "version": CHECKPOINT_VERSION,
                 "config": config,
@@ -186,6 +195,7 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
                 "rng": rng_state(),
                 "ledger": ledger,
                 "journal": journal,
+                "best_weights": best_weights,
             })
             for record in records:
                 journal_file.write(json.dumps(record) + "\n")
@@ -198,7 +208,9 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     best_design = space.as_dict(best_trial.design)
     final_error = None
     try:
-        final = trainer.evaluate(best_trial.design, int(cfg.final_eval_episodes), key=best_trial.config_id)
+        weights = best_weights if cfg.final_policy == "best" else None
+        final = trainer.evaluate(best_trial.design, int(cfg.final_eval_episodes), key=best_trial.config_id,
+                                 weights=weights)
     except DesignFailure as failure:  # every design failed: the search ran, its best cannot be shown
         final, final_error = [], str(failure)
         log.warning("the final evaluation of the best design failed: %s", failure)
@@ -208,6 +220,7 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
         "env": cfg.env.name,
         "scheduler": cfg.scheduler.name,
         "policy_mode": cfg.scheduler.policy_mode,
+        "final_policy": cfg.final_policy,
         "seed": int(cfg.seed),
         "best_design": best_design,
         "best_score": _finite(best_score),
@@ -226,6 +239,8 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     }
     (run_dir / "best_design.json").write_text(json.dumps(best_design, indent=2) + "\n")
     torch.save(trainer.state_dict(), run_dir / "policy.pt")
+    if best_weights is not None:
+        torch.save(best_weights, run_dir / "best_policy.pt")
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 

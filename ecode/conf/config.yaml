@@ -10,6 +10,7 @@ seed: 0
 budget:
   total_steps: ${env.budget_steps}   # env steps for the whole search (paper: 2_130_000)
 final_eval_episodes: 10               # deterministic episodes of the best design for summary.json
+final_policy: best                    # best: the policy as it was when the best trial ended (the paper's best design-policy pair) | last: the final policy
 concurrent_trials: true              # shared UPN: train the trials of a rung together, one batched env
 torch_threads: 1                      # small MLPs on few cores train fastest on one thread
 progress: true                        # tqdm bar (env steps, trials)

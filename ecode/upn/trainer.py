@@ -8,6 +8,7 @@ design) and the per-trial bookkeeping (score, steps, episodes).
 """
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable, Hashable, Sequence
@@ -392,9 +393,29 @@ class PPOTrainer:
         return {k: float(v.detach()) for k, v in out.items() if k.startswith("loss_")}
 
     # -- evaluation -------------------------------------------------------------
-    def evaluate(self, design: Sequence[float], episodes: int = 10, key: Hashable | None = None) -> list[float]:
-        """Returns of ``episodes`` deterministic (mode-action) episodes of ``design``."""
-        returns, _ = self._evaluate(self.policy(design, key), design, episodes)
+    def weights(self, design: Sequence[float] = (), key: Hashable | None = None) -> dict:
+        """A copy of the actor and critic weights (and observation statistics) of a policy."""
+        policy = self.policy(design, key)
+        return copy.deepcopy({"actor": policy.actor.state_dict(), "critic": policy.critic.state_dict()})
+
+    def evaluate(self, design: Sequence[float], episodes: int = 10, key: Hashable | None = None,
+                 weights: dict | None = None) -> list[float]:
+        """Returns of ``episodes`` deterministic (mode-action) episodes of ``design``.
+
+        With ``weights`` (from :meth:`weights`) the policy acts with those for the
+        evaluation, and gets its own back afterwards.
+        """
+        policy = self.policy(design, key)
+        own = self.weights(design, key) if weights is not None else None
+        try:
+            if weights is not None:
+                policy.actor.load_state_dict(weights["actor"])
+                policy.critic.load_state_dict(weights["critic"])
+            returns, _ = self._evaluate(policy, design, episodes)
+        finally:
+            if own is not None:
+                policy.actor.load_state_dict(own["actor"])
+                policy.critic.load_state_dict(own["critic"])
         return returns
 
     @torch.no_grad()

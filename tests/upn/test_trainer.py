@@ -178,3 +178,19 @@ def test_a_design_that_does_not_compile_is_a_scored_failure():
     assert [r.failed for r in results] == [False, True]
     assert results[1].steps == 0 and "does not compile" in results[1].error
     assert results[0].steps > 0.9 * 600 and math.isfinite(results[0].score)
+
+
+def test_evaluate_with_earlier_weights_then_gives_the_policy_its_own_back():
+    t = trainer()
+    t.train((0.5,), steps=1000)
+    earlier = t.weights((0.5,))
+    t.train((0.5,), steps=2000)
+    now = t.weights((0.5,))
+    with_earlier = t.evaluate((0.5,), episodes=3, weights=earlier)
+    for part in ("actor", "critic"):  # restored
+        assert all(torch.equal(now[part][k], v) for k, v in t.weights((0.5,))[part].items())
+    other = trainer()
+    other.policy((0.5,)).actor.load_state_dict(earlier["actor"])
+    other.policy((0.5,)).critic.load_state_dict(earlier["critic"])
+    other.trials_run = t.trials_run - 1  # the same evaluation env seed
+    assert with_earlier == other.evaluate((0.5,), episodes=3)

@@ -2,7 +2,7 @@
 
 Usage:
     python benchmarks/throughput.py [--envs cartpole hopper walker2d ant humanoid]
-                                    [--backend gymnasium] [--steps 20000]
+                                    [--backend batched] [--nthread 2] [--steps 20000]
                                     [--out benchmarks/results/throughput]
 
 For each env, in one run on this machine, it measures (env steps per second):
@@ -10,7 +10,8 @@ For each env, in one run on this machine, it measures (env steps per second):
 * ``physics_1core`` / ``physics_2cores``: raw MuJoCo ``mj_step`` (``nstep=frame_skip``) on the
   default model, one process / two processes (MuJoCo envs only);
 * ``gymnasium``: ``gymnasium.make(<id>).step`` with random actions (one env);
-* ``collect``: a TorchRL ``Collector`` over ``make_env`` with the UPN actor (``ppo.num_envs`` envs);
+* ``collect``: ecode's ``FastCollector`` (what training uses) over ``make_env`` with the UPN actor
+  (``ppo.num_envs`` envs); ``torchrl_collect``: TorchRL's ``Collector`` on the same env and actor;
 * ``ppo``: ecode's end-to-end PPO (``PPOTrainer.train``: collection and updates) with the env's
   ``conf/ppo/<env>.yaml`` settings;
 * ``sb3_ppo``: Stable-Baselines3 PPO (MlpPolicy, 1 env, its defaults), if installed
@@ -37,6 +38,7 @@ from torchrl.collectors import Collector
 
 from ecode.envs import get_design_space, make_env
 from ecode.upn import PPOConfig, PPOTrainer, make_upn
+from ecode.upn.collector import FastCollector
 
 ROOT = Path(__file__).resolve().parents[1]
 GYM_IDS = {"cartpole": "CartPole-v1", "acrobot": "Acrobot-v1", "hopper": "Hopper-v5", "walker2d": "Walker2d-v5",
@@ -96,27 +98,34 @@ def gymnasium_rate(gym_id: str, steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def collect_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict) -> float:
+def collect_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict, fast: bool) -> float:
     env = make_env(env_name, num_envs=cfg.num_envs, seed=0, **env_kwargs)
     actor, _ = make_upn(env.observation_spec, env.full_action_spec["action"], hidden_sizes=cfg.hidden_sizes,
                         normalize_observations=cfg.normalize_observations)
-    frames = max(cfg.num_envs * 64, cfg.frames_per_batch)
-    collector = Collector(env, actor, frames_per_batch=frames, total_frames=-1, auto_register_policy_transforms=False,
-                          trust_policy=True, track_traj_ids=False)
+    rollout = max(64, cfg.frames_per_batch // cfg.num_envs)
+    batches = 1 + -(-steps // (rollout * cfg.num_envs))
+    if fast:
+        collector = FastCollector(env, actor, rollout_length=rollout, iterations=batches)
+    else:
+        collector = Collector(env, actor, frames_per_batch=rollout * cfg.num_envs, total_frames=-1,
+                              auto_register_policy_transforms=False, trust_policy=True, track_traj_ids=False)
     it = iter(collector)
     next(it)  # warm-up
     start, done = time.perf_counter(), 0
     while done < steps:
         done += next(it).numel()
     rate = done / (time.perf_counter() - start)
-    collector.shutdown()
+    if not fast:
+        collector.shutdown()
+    env.close()
     return rate
 
 
-def ppo_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict) -> tuple[float, float]:
+def ppo_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict) -> tuple[float, float, int]:
+    """(env steps/s, share of time in PPO updates, sub-envs) of one trial of ``steps``."""
     trainer = PPOTrainer(functools.partial(make_env, env_name, **env_kwargs), cfg, seed=0)
     result = trainer.train(get_design_space(env_name).default, steps)
-    return result.steps / result.wall_time_s, result.score
+    return result.steps / result.wall_time_s, result.update_time_s / result.wall_time_s, result.num_envs
 
 
 def sb3_rate(gym_id: str, steps: int) -> float | None:
@@ -133,8 +142,11 @@ def sb3_rate(gym_id: str, steps: int) -> float | None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--envs", nargs="+", default=["cartpole", "hopper", "walker2d", "ant", "humanoid"])
-    parser.add_argument("--backend", default=None, help="MuJoCo env backend (make_env's backend=), if not the default")
+    parser.add_argument("--backend", default="batched", help="MuJoCo env backend (make_env's backend=)")
+    parser.add_argument("--nthread", type=int, default=2, help="physics threads of the batched backend")
     parser.add_argument("--steps", type=int, default=20_000)
+    parser.add_argument("--ppo-steps", type=int, default=135_168,
+                        help="steps of the end-to-end PPO trial (default: ECoDe's largest trial at 2.13M, 27 units)")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "throughput"))
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -143,17 +155,22 @@ def main() -> None:
     for env in args.envs:
         gym_id = GYM_IDS[env]
         mujoco_env = env not in ("cartpole", "acrobot")
-        env_kwargs = {"backend": args.backend} if (args.backend and mujoco_env) else {}
+        env_kwargs = {"backend": args.backend} if mujoco_env else {}
+        if mujoco_env and args.backend == "batched":
+            env_kwargs["nthread"] = args.nthread
         cfg = ppo_config(env)
         row = {"env": env, "num_envs": cfg.num_envs,
-               "backend": (args.backend or "gymnasium") if mujoco_env else "torch (native)"}
+               "backend": (f"{args.backend}, nthread {args.nthread}" if args.backend == "batched" else args.backend)
+               if mujoco_env else "torch (native)"}
         if mujoco_env:
             row["physics_1core"] = physics_rate(gym_id, args.steps, 1)
             row["physics_2cores"] = physics_rate(gym_id, args.steps, 2)
         row["gymnasium"] = gymnasium_rate(gym_id, args.steps)
-        row["collect"] = collect_rate(env, cfg, args.steps * (10 if not mujoco_env else 1), env_kwargs)
-        ppo_steps = args.steps * (10 if not mujoco_env else 1)
-        row["ppo"], row["ppo_score"] = ppo_rate(env, cfg, ppo_steps, env_kwargs)
+        collect_steps = args.steps * (10 if not mujoco_env else 1)
+        row["collect"] = collect_rate(env, cfg, collect_steps, env_kwargs, fast=True)
+        row["torchrl_collect"] = collect_rate(env, cfg, collect_steps, env_kwargs, fast=False)
+        ppo_steps = args.ppo_steps * (3 if not mujoco_env else 1)
+        row["ppo"], row["ppo_update_share"], row["ppo_num_envs"] = ppo_rate(env, cfg, ppo_steps, env_kwargs)
         row["sb3_ppo"] = sb3_rate(gym_id, args.steps)
         row["ppo_vs_sb3"] = row["ppo"] / row["sb3_ppo"] if row["sb3_ppo"] else None
         row["ppo_vs_physics_2cores"] = row["ppo"] / row["physics_2cores"] if mujoco_env else None
@@ -166,19 +183,21 @@ def main() -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     command = "python benchmarks/throughput.py " + " ".join(
         f"--{k} {' '.join(map(str, v)) if isinstance(v, list) else v}" for k, v in vars(args).items()
-        if v is not None and k != "out")
+        if v is not None and k != "out").replace("--ppo_steps", "--ppo-steps")
     out.with_suffix(".json").write_text(json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2) + "\n")
 
     def fmt(x, missing="–"):
         return missing if x is None else (f"{x:,.0f}" if x >= 10 else f"{x:.2f}")
 
     lines = ["# Throughput (env steps per second)", "", f"Machine: {machine}.", "", f"Produced by `{command}`.", "",
-             "| env | backend | physics 1 core | physics 2 cores | gymnasium step | ecode collect | ecode PPO | SB3 PPO | "
-             "ecode PPO / SB3 | ecode PPO / physics 2 cores |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "| env | backend | physics 1 core | physics 2 cores | gymnasium step | ecode collect | TorchRL Collector | "
+             "ecode PPO (sub-envs, time in updates) | SB3 PPO | ecode PPO / SB3 | ecode PPO / physics 2 cores |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['env']} | {r['backend']} | {fmt(r.get('physics_1core'))} | {fmt(r.get('physics_2cores'))} | "
-                     f"{fmt(r['gymnasium'])} | {fmt(r['collect'])} | {fmt(r['ppo'])} | {fmt(r['sb3_ppo'], 'not installed')} | "
-                     f"{fmt(r['ppo_vs_sb3'])} | {fmt(r['ppo_vs_physics_2cores'])} |")
+                     f"{fmt(r['gymnasium'])} | {fmt(r['collect'])} | {fmt(r['torchrl_collect'])} | "
+                     f"{fmt(r['ppo'])} ({r['ppo_num_envs']}, {r['ppo_update_share']:.0%}) | "
+                     f"{fmt(r['sb3_ppo'], 'not installed')} | {fmt(r['ppo_vs_sb3'])} | {fmt(r['ppo_vs_physics_2cores'])} |")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
 
 

@@ -98,7 +98,7 @@ def _finite(x: float) -> float | None:
 
 
 #: config keys that do not change a run's results (a resumed run may differ in them)
-VOLATILE_KEYS = ("progress", "logger", "resume")
+VOLATILE_KEYS = ("progress", "logger", "resume", "render")
 
 
 def run_config(cfg: DictConfig) -> dict:
@@ -242,6 +242,14 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     if best_weights is not None:
         torch.save(best_weights, run_dir / "best_policy.pt")
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if cfg.get("render"):
+        try:
+            from ecode.render import render_run
+
+            gif, png = render_run(run_dir)
+            log.info("rendered the best design: %s, %s", gif, png)
+        except Exception as error:  # noqa: BLE001 - a finished search must not fail for want of OpenGL
+            log.warning("could not render the best design (%s): see python -m ecode.render --help", error)
     return summary
 
 

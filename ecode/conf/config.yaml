@@ -15,6 +15,7 @@ concurrent_trials: true              # shared UPN: train the trials of a rung to
 torch_threads: 1                      # small MLPs on few cores train fastest on one thread
 progress: true                        # tqdm bar (env steps, trials)
 logger: csv                           # TorchRL logger for per-trial metrics: csv | tensorboard | wandb | ""
+render: false                         # at the end, record the best design under its policy (best_design.gif, designs.png)
 resume: null                          # a run directory to continue (default: the run directory below, if it holds a checkpoint)
 
 hydra:

@@ -16,6 +16,7 @@ the best design and writes the run's results:
 from __future__ import annotations
 
 import functools
+import importlib.util
 import json
 import logging
 import math
@@ -85,6 +86,29 @@ def build(cfg: DictConfig):
     return space, scheduler, trainer, spu
 
 
+#: TorchRL loggers and the package each needs (installed with ``pip install -e ".[<name>]"``)
+LOGGER_PACKAGES = {"csv": None, "tensorboard": "tensorboard", "wandb": "wandb", "mlflow": "mlflow"}
+
+
+def make_logger(name: str | None, run_dir: Path):
+    """TorchRL's logger ``name`` writing under ``run_dir/logs`` (None for ``""``).
+
+    W&B runs offline unless ``WANDB_MODE`` says otherwise (``wandb sync`` uploads later).
+    """
+    if not name:
+        return None
+    if name not in LOGGER_PACKAGES:
+        raise ValueError(f"logger={name} is unknown: choose from {', '.join(LOGGER_PACKAGES)} or '' (none)")
+    package = LOGGER_PACKAGES[name]
+    if package is not None and importlib.util.find_spec(package) is None:
+        raise ValueError(f"logger={name} needs the {package} package: pip install -e '.[{name}]'")
+    kwargs = {}
+    if name == "wandb":
+        os.environ.setdefault("WANDB_MODE", "offline")
+        kwargs["wandb_kwargs"] = {"dir": str(run_dir), "project": "ecode"}
+    return get_logger(name, logger_name=str(run_dir / "logs"), experiment_name="ecode", **kwargs)
+
+
 def next_trials(scheduler, together: bool) -> list:
     """The next trials to train: the rest of the current rung, or just the next one."""
     if together:
@@ -126,7 +150,7 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     space, scheduler, trainer, spu = build(cfg)
     config = run_config(cfg)
     ckpt_path = run_dir / CHECKPOINT
-    ledger = {"env_steps": 0, "n_trials": 0, "n_failed": 0, "wall_time_s": 0.0}
+    ledger = {"env_steps": 0, "n_trials": 0, "n_failed": 0, "wall_time_s": 0.0, "ppo_iterations": 0}
     journal: list[dict] = []
     best_weights = None  # the policy as it was when the best trial so far ended
     if ckpt_path.exists():
@@ -143,7 +167,14 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
         ledger, journal, best_weights = saved["ledger"], saved["journal"], saved["best_weights"]
         log.info("resuming %s after %d trials (%d env steps)", run_dir, ledger["n_trials"], ledger["env_steps"])
     _write_journal(run_dir / "trials.jsonl", journal)
-    logger = get_logger(cfg.logger, logger_name=str(run_dir / "logs"), experiment_name="ecode")
+    logger = make_logger(cfg.logger, run_dir)
+    if logger is not None:
+        def log_iteration(metrics: dict[str, float]) -> None:
+            for name, value in metrics.items():
+                logger.log_scalar(f"ppo/{name}", value, step=ledger["ppo_iterations"])
+            ledger["ppo_iterations"] += 1
+
+        trainer.on_iteration = log_iteration
 
     # The shared UPN can train all trials of a rung at once (one batched env, a
     # design per group of sub-envs); per-design policies go one trial at a time.

@@ -24,6 +24,7 @@ def assert_one_line_error(out, *fragments):
     (["ppo.num_envs=0"], ["ppo.num_envs=0 is invalid", ">= 1"]),
     (["ppo.num_envs=-2"], ["ppo.num_envs=-2 is invalid", ">= 1"]),
     (["ppo.collector=slow"], ["ppo.collector='slow' is invalid", "auto, fast, torchrl"]),
+    (["logger=foo"], ["logger=foo is unknown", "csv, tensorboard, wandb, mlflow"]),
     (["final_policy=first"], ["final_policy='first' is invalid", "best, last"]),
     (["resume=/nonexistent/run"], ["resume=/nonexistent/run is invalid", "checkpoint.pt"]),
 ])
@@ -61,3 +62,14 @@ def test_a_robot_file_with_an_empty_box_is_refused(tmp_path):
                                 "low: 4.0, high: 0.25, default: 1.0, geoms: [leg_geom]"))
     with pytest.raises(ValueError, match="'leg_length': low 4.0 must be smaller than high 0.25"):
         load_robot(bad)
+
+
+def test_a_logger_whose_package_is_missing_names_the_extra(tmp_path, monkeypatch):
+    import importlib.util
+
+    from ecode import runner
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "tensorboard" else real(name, *a))
+    with pytest.raises(ValueError, match=r"logger=tensorboard needs the tensorboard package: pip install -e '\.\[tensorboard\]'"):
+        runner.make_logger("tensorboard", tmp_path)

@@ -37,7 +37,11 @@ def test_cli_run_writes_summary_and_journal(tmp_path, scheduler, policy_mode, n_
     assert (tmp_path / "policy.pt").exists()
     assert summary["final_policy"] == "best" and set(torch.load(tmp_path / "best_policy.pt")) == {"actor", "critic"}
     assert json.loads((tmp_path / "best_design.json").read_text()) == summary["best_design"]
-    assert list((tmp_path / "logs").rglob("*.csv")), "per-trial metrics go through TorchRL's CSV logger"
+    # per-trial and per-PPO-iteration metrics through TorchRL's CSV logger
+    logged = {f"{p.parent.name}/{p.stem}" for p in (tmp_path / "logs").rglob("*.csv")}
+    assert {"trial/score", "trial/env_steps", "ppo/loss_objective", "ppo/loss_critic", "ppo/frames"} <= logged
+    rows = (tmp_path / "logs" / "ecode" / "scalars" / "ppo" / "frames.csv").read_text().splitlines()
+    assert sum(float(row.split(",")[1]) for row in rows) == summary["env_steps"]  # one row per PPO batch
 
 
 @pytest.mark.slow

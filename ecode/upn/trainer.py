@@ -147,6 +147,9 @@ class PPOTrainer:
         self.policy_mode = policy_mode
         self.seed = int(seed)
         self.trials_run = 0
+        #: called after every PPO iteration with its metrics (losses, frames, mean return of the
+        #: episodes that ended in the batch); the run loop logs them
+        self.on_iteration: Callable[[dict[str, float]], None] | None = None
         self._policies: dict[Hashable, _Policy] = {}
         probe = env_fn(num_envs=1)
         self._specs = (probe.observation_spec.clone(), probe.full_action_spec["action"].clone())
@@ -281,13 +284,21 @@ class PPOTrainer:
         try:
             for data in collector:
                 groups = data.view(k, num_envs, rollout_length)
+                finished = []
                 for j in range(k):
-                    returns[j].extend(_finished_returns(groups[j]))
+                    finished_j = _finished_returns(groups[j])
+                    returns[j].extend(finished_j)
+                    finished.extend(finished_j)
                 tick = time.perf_counter()
                 losses = self._update(policy, data)
                 policy.observe(data)
                 update_time += time.perf_counter() - tick
                 done_iterations += 1
+                if self.on_iteration is not None:
+                    metrics = {**losses, "frames": float(data.numel())}
+                    if finished:
+                        metrics["episode_return"] = sum(finished) / len(finished)
+                    self.on_iteration(metrics)
         except DesignFailure as err:
             failure = err
         finally:

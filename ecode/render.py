@@ -31,6 +31,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type  # noqa: E4
 
 from ecode.checkpoint import load_checkpoint  # noqa: E402
 from ecode.envs import get_design_space, make_env  # noqa: E402
+from ecode.envs.mujoco import register_robot  # noqa: E402
 from ecode.upn import PPOConfig, make_upn  # noqa: E402
 
 __all__ = ["main", "render_run"]
@@ -116,6 +117,8 @@ def render_run(run_dir: str | Path, out_dir: str | Path | None = None, max_steps
     out.mkdir(parents=True, exist_ok=True)
     summary, config, weights = _load_run(run_dir)
     name = summary["env"]
+    if config["env"].get("robot"):  # a user's robot YAML: known to this process once registered
+        register_robot(config["env"]["robot"], name=name, overwrite=True)
     space = get_design_space(name)
     design = [summary["best_design"][p] for p in space.names]
     kwargs = dict(config["env"].get("kwargs") or {})

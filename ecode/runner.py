@@ -44,7 +44,7 @@ from ecode.checkpoint import (
     set_rng_state,
 )
 from ecode.envs import DesignFailure, export_design_xml, get_design_space, make_env
-from ecode.envs.mujoco import robot_names
+from ecode.envs.mujoco import register_robot, robot_names
 from ecode.schedulers import steps_per_unit
 from ecode.upn import PPOConfig, PPOTrainer
 
@@ -62,6 +62,10 @@ def seed_everything(seed: int) -> None:
 
 def build(cfg: DictConfig):
     """Instantiate ``(space, scheduler, trainer, steps_per_unit)`` from a run config."""
+    if OmegaConf.is_missing(cfg.env, "robot"):
+        raise ValueError("env=robot needs env.robot=<path of a robot YAML> (see ecode/envs/mujoco/robots/hopper.yaml)")
+    if cfg.env.get("robot"):  # env=robot: a robot YAML of the user's, registered under env.name
+        register_robot(cfg.env.robot, name=cfg.env.name, overwrite=True)
     space = get_design_space(cfg.env.name)
     env_kwargs = OmegaConf.to_container(cfg.env.kwargs, resolve=True)
     if cfg.env.get("backend") is not None:  # MuJoCo envs: env.backend=batched|gymnasium

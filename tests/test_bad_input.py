@@ -24,6 +24,8 @@ def assert_one_line_error(out, *fragments):
     (["ppo.num_envs=0"], ["ppo.num_envs=0 is invalid", ">= 1"]),
     (["ppo.num_envs=-2"], ["ppo.num_envs=-2 is invalid", ">= 1"]),
     (["ppo.collector=slow"], ["ppo.collector='slow' is invalid", "auto, fast, torchrl"]),
+    (["env=robot"], ["env=robot needs env.robot=<path of a robot YAML>"]),
+    (["env=robot", "env.robot=/no/such.yaml"], ["/no/such.yaml"]),
     (["logger=foo"], ["logger=foo is unknown", "csv, tensorboard, wandb, mlflow"]),
     (["final_policy=first"], ["final_policy='first' is invalid", "best, last"]),
     (["resume=/nonexistent/run"], ["resume=/nonexistent/run is invalid", "checkpoint.pt"]),

@@ -4,7 +4,7 @@ import json
 import pytest
 import torch
 
-from tests.cli import TINY, cli
+from tests.cli import ROOT, TINY, cli
 
 SUMMARY_KEYS = {"env", "scheduler", "seed", "best_design", "best_score", "final_return_mean", "final_return_std",
                 "env_steps", "budget_steps", "wall_time_s", "n_trials"}
@@ -116,3 +116,16 @@ def test_cli_batched_mujoco_backend_gives_the_same_search(tmp_path):
         journals.append([{k: v for k, v in json.loads(line).items() if not k.endswith("time_s")}
                          for line in (tmp_path / backend / "trials.jsonl").read_text().splitlines()])
     assert journals[0] == journals[1]
+
+
+def test_cli_env_robot_runs_a_users_robot_yaml(tmp_path):
+    text = (ROOT / "ecode" / "envs" / "mujoco" / "robots" / "hopper.yaml").read_text()
+    robot = tmp_path / "stubby.yaml"
+    robot.write_text(text.replace("name: hopper", "name: stubby").replace("high: 4.0", "high: 1.5"))
+    run_dir = tmp_path / "run"
+    out = cli("env=robot", f"env.robot={robot}", "env.name=stubby", f"hydra.run.dir={run_dir}", *TINY)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["env"] == "stubby" and set(summary["best_design"]) == {"leg_length", "foot_length"}
+    assert all(0.25 <= v <= 1.5 for v in summary["best_design"].values())
+    assert (run_dir / "best_design.xml").exists()

@@ -1,0 +1,9 @@
+# Your own MuJoCo robot, no Python: its MJCF file plus a design-space YAML naming the bodies and geoms each
+# parameter scales (copy ecode/envs/mujoco/robots/hopper.yaml; its base_xml may be your XML, relative to it):
+#   python -m ecode.train env=robot env.robot=path/to/my_robot.yaml [env.name=my_robot]
+name: robot              # the env's name in run directories and summaries
+robot: ???               # the robot YAML
+budget_steps: 2_130_000
+backend: batched         # batched | gymnasium, as for the bundled robots
+nthread: 2
+kwargs: {}

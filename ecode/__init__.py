@@ -16,6 +16,10 @@ _EXPORTS = {
     "DesignSpace": "ecode.envs",
     "get_design_space": "ecode.envs",
     "make_env": "ecode.envs",
+    "register_env": "ecode.envs",
+    "DesignFailure": "ecode.envs",
+    "register_robot": "ecode.envs",
+    "steps_per_unit": "ecode.schedulers",
     "ECoDe": "ecode.schedulers",
     "HyperBand": "ecode.schedulers",
     "RandomSearch": "ecode.schedulers",
@@ -23,6 +27,8 @@ _EXPORTS = {
     "PPOConfig": "ecode.upn",
     "PPOTrainer": "ecode.upn",
     "make_upn": "ecode.upn",
+    "FastCollector": "ecode.upn",
+    "UPNSampler": "ecode.upn",
 }
 
 

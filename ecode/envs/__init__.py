@@ -16,7 +16,7 @@ from ecode.envs.conditioning import DesignConditioning
 from ecode.envs.design_space import DesignParameter, DesignSpace
 from ecode.envs.failure import DesignFailure
 from ecode.envs.mujoco import BatchedMujocoEnv, MujocoDesignEnv, export_design_xml, register_robot
-from ecode.envs.registry import env_names, get_design_space, make_env
+from ecode.envs.registry import env_names, get_design_space, make_env, register_env
 
 __all__ = [
     "AcrobotEnv",
@@ -31,5 +31,6 @@ __all__ = [
     "export_design_xml",
     "get_design_space",
     "make_env",
+    "register_env",
     "register_robot",
 ]

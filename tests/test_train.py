@@ -129,3 +129,12 @@ def test_cli_env_robot_runs_a_users_robot_yaml(tmp_path):
     assert summary["env"] == "stubby" and set(summary["best_design"]) == {"leg_length", "foot_length"}
     assert all(0.25 <= v <= 1.5 for v in summary["best_design"].values())
     assert (run_dir / "best_design.xml").exists()
+
+
+@pytest.mark.parametrize("logger,pattern", [("tensorboard", "logs/ecode/events.out.tfevents.*"),
+                                            ("wandb", "wandb/offline-run-*/run-*.wandb")])
+def test_cli_logs_to_tensorboard_and_offline_wandb(tmp_path, logger, pattern, monkeypatch):
+    monkeypatch.delenv("WANDB_MODE", raising=False)
+    out = cli(f"hydra.run.dir={tmp_path}", *TINY, f"logger={logger}")
+    assert out.returncode == 0, out.stderr
+    assert list(tmp_path.glob(pattern)), sorted(str(p) for p in tmp_path.rglob("*"))[:20]

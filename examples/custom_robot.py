@@ -37,6 +37,7 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--budget", type=int, default=300_000)
     parser.add_argument("--max-resource", type=int, default=9)
+    parser.add_argument("--frames-per-batch", type=int, default=1024)
     parser.add_argument("--out", default="runs/custom_robot")
     args = parser.parse_args(argv)
     out = Path(args.out)
@@ -47,7 +48,7 @@ def main(argv=None) -> dict:
     space = robot.design_space
 
     scheduler = ECoDe(space, max_resource=args.max_resource, eta=3, seed=0)
-    cfg = PPOConfig(num_envs=8, frames_per_batch=1024, minibatch_size=256, epochs=4, lr=3e-4,
+    cfg = PPOConfig(num_envs=8, frames_per_batch=args.frames_per_batch, minibatch_size=256, epochs=4, lr=3e-4,
                     normalize_observations=True, reward_scale=0.1, min_steps_per_env=200)
     trainer = PPOTrainer(functools.partial(make_env, robot.name, max_episode_steps=200), cfg, seed=0)
     spu = steps_per_unit(args.budget, scheduler.total_resource, scheduler.min_resource, trainer.min_trial_steps)

@@ -1,5 +1,6 @@
 """Tiny-budget runs of the real CLI (`python -m ecode.train`)."""
 import json
+from pathlib import Path
 
 import pytest
 import torch
@@ -119,9 +120,16 @@ def test_cli_batched_mujoco_backend_gives_the_same_search(tmp_path):
 
 
 def test_cli_env_robot_runs_a_users_robot_yaml(tmp_path):
+    import gymnasium.envs.mujoco
+
+    # the user's own MJCF file (here a copy of gymnasium's hopper), next to its robot YAML
+    xml = Path(gymnasium.envs.mujoco.__file__).parent / "assets" / "hopper.xml"
+    (tmp_path / "stubby.xml").write_text(xml.read_text())
     text = (ROOT / "ecode" / "envs" / "mujoco" / "robots" / "hopper.yaml").read_text()
     robot = tmp_path / "stubby.yaml"
-    robot.write_text(text.replace("name: hopper", "name: stubby").replace("high: 4.0", "high: 1.5"))
+    robot.write_text(text.replace("name: hopper", "name: stubby").replace("high: 4.0", "high: 1.5")
+                     .replace("base_xml: hopper.xml", "base_xml: stubby.xml"))
+    assert "base_xml: stubby.xml" in robot.read_text()
     run_dir = tmp_path / "run"
     out = cli("env=robot", f"env.robot={robot}", "env.name=stubby", f"hydra.run.dir={run_dir}", *TINY)
     assert out.returncode == 0, out.stderr

@@ -15,6 +15,7 @@ the best design and writes the run's results:
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib.util
 import json
@@ -22,7 +23,9 @@ import logging
 import math
 import os
 import random
+import signal
 import statistics
+import threading
 import time
 from pathlib import Path
 
@@ -184,7 +187,7 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     # design per group of sub-envs); per-design policies go one trial at a time.
     together = bool(cfg.concurrent_trials) and trainer.policy_mode == "shared"
     budget = int(cfg.budget.total_steps)
-    with open(run_dir / "trials.jsonl", "a") as journal_file, tqdm(
+    with _sigint_noted() as interrupted, open(run_dir / "trials.jsonl", "a") as journal_file, tqdm(
         total=budget, initial=ledger["env_steps"], unit="step", unit_scale=True, disable=not cfg.progress,
         desc=f"{cfg.env.name}/{cfg.scheduler.name}",
     ) as bar:
@@ -238,6 +241,8 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
             bar.update(sum(r["steps"] for r in records))
             bar.set_postfix(trials=ledger["n_trials"], bracket=trials[-1].bracket, rung=trials[-1].rung,
                             best=f"{scheduler.best()[1]:.1f}")
+            if interrupted:  # a Ctrl-C that library code swallowed: stop now, after the checkpoint
+                raise KeyboardInterrupt
 
     best_trial, best_score = scheduler.best()
     best_design = space.as_dict(best_trial.design)
@@ -286,6 +291,30 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
         except Exception as error:  # noqa: BLE001 - a finished search must not fail for want of OpenGL
             log.warning("could not render the best design (%s): see python -m ecode.render --help", error)
     return summary
+
+
+@contextlib.contextmanager
+def _sigint_noted():
+    """Notes every SIGINT (and raises KeyboardInterrupt as Python does) while the search runs.
+
+    KeyboardInterrupt raised where library code swallows it (a finaliser, a
+    broad ``except``) would let the run go on; the note makes the loop stop at
+    the next checkpoint anyway.
+    """
+    noted: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield noted
+        return
+
+    def handler(signum, frame):
+        noted.append(signum)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield noted
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _write_journal(path: Path, records: list[dict]) -> None:

@@ -9,6 +9,12 @@ The public API lives in three sub-packages:
   ``HyperBand`` and ``ECoDe`` schedulers (pure search logic, no RL).
 """
 import importlib
+import os
+
+# MuJoCo reads MUJOCO_GL once, when it is first imported (TorchRL imports it with torchrl.envs):
+# without a display, pick the headless EGL renderer that `python -m ecode.render` needs.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
 
 # Lazy exports, so that `import ecode.schedulers` stays free of torch.
 _EXPORTS = {

@@ -8,8 +8,8 @@ Writes into the run directory (or ``--out``):
   their spawn pose.
 
 MuJoCo robots are drawn by MuJoCo's offscreen renderer; on a machine without a
-display it needs an OpenGL that works headless: EGL (the default here,
-``MUJOCO_GL=egl``; Debian/Ubuntu: ``apt install libegl1 libgl1``, Mesa renders on
+display it needs an OpenGL that works headless: EGL (``import ecode`` picks it
+when there is no display and ``MUJOCO_GL`` is unset; Debian/Ubuntu: ``apt install libegl1 libgl1``, Mesa renders on
 the CPU) or OSMesa (``MUJOCO_GL=osmesa``, ``apt install libosmesa6``). CartPole
 and Acrobot are drawn with Pillow. A GIF needs only Pillow (a matplotlib
 dependency); frames are 320x240.
@@ -19,20 +19,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import numpy as np
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from torchrl.envs.utils import ExplorationType, set_exploration_type  # noqa: E402
-
-from ecode.checkpoint import load_checkpoint  # noqa: E402
-from ecode.envs import get_design_space, make_env  # noqa: E402
-from ecode.envs.mujoco import register_robot  # noqa: E402
-from ecode.upn import PPOConfig, make_upn  # noqa: E402
+from ecode.checkpoint import load_checkpoint
+from ecode.envs import get_design_space, make_env
+from ecode.envs.mujoco import register_robot
+from ecode.upn import PPOConfig, make_upn
 
 __all__ = ["main", "render_run"]
 SIZE = (320, 240)

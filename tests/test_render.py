@@ -2,6 +2,7 @@
 import subprocess
 import sys
 
+import pytest
 from PIL import Image
 
 from tests.cli import ROOT, TINY, cli
@@ -12,8 +13,9 @@ def _frames(path) -> int:
         return gif.n_frames
 
 
-def test_render_option_at_the_end_of_a_cartpole_run(tmp_path):
-    out = cli(f"hydra.run.dir={tmp_path}", *TINY, "render=true")
+@pytest.mark.parametrize("env", ["cartpole", "hopper"])
+def test_render_option_at_the_end_of_a_run(tmp_path, env):
+    out = cli(f"env={env}", f"hydra.run.dir={tmp_path}", *TINY, "render=true")
     assert out.returncode == 0, out.stderr
     assert _frames(tmp_path / "best_design.gif") > 2
     with Image.open(tmp_path / "designs.png") as still:

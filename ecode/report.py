@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import statistics
 import sys
 from collections.abc import Iterable, Sequence
@@ -140,8 +141,8 @@ def report(runs: list[Run]) -> str:
     schedulers = [s for s in SCHEDULERS if any(k[1] == s for k in groups)]
     schedulers += sorted({k[1] for k in groups} - set(schedulers))
     lines = ["# ecode results", "", f"{len(runs)} runs. Final return: deterministic episodes of each run's best design "
-             "under its final policy; mean ± standard error over seeds (n = seeds). Paper: ECoDe paper Table 2 "
-             "(10 seeds).", ""]
+             "(under the policy of its best trial unless the run set `final_policy=last`); mean ± standard error "
+             "over seeds (n = seeds). Paper: ECoDe paper Table 2 (10 seeds).", ""]
 
     def budget_of(env: str, scheduler: str) -> int | None:
         budgets = sorted(b for (e, s, b) in groups if e == env and s == scheduler)
@@ -218,7 +219,11 @@ def main(argv: Sequence[str] | None = None) -> None:
             from ecode.plots import plot_all
 
             figures = plot_all(runs, args.plots)
-            text += "\n## Figures\n\n" + "\n".join(f"![{p.stem}]({p})" for p in figures) + "\n"
+            base = Path(args.out).resolve().parent if args.out else Path.cwd()
+            text += "\n## Figures\n\n" + "\n".join(
+                f"![{p.stem}]({os.path.relpath(p.resolve(), base)})" for p in figures) + "\n"
+        command = " ".join(["python -m ecode.report", *(argv if argv is not None else sys.argv[1:])])
+        text = text.replace("\n\n", f"\n\nProduced by `{command}`.\n\n", 1)
     except ValueError as error:
         print(f"ecode.report: error: {error}", file=sys.stderr)
         sys.exit(2)

@@ -1,10 +1,12 @@
 """PPO training of the UPN on one design at a time (one *trial*).
 
-Built from TorchRL's parts, in the shape of ``sota-implementations/ppo``: a
-``Collector`` gathers batches from a batched design-conditioned env, ``GAE``
-computes advantages and ``ClipPPOLoss`` gives the loss. What TorchRL lacks and is
-written here: the policy bank (one UPN shared by all designs, or one policy per
-design) and the per-trial bookkeeping (score, steps, episodes).
+Built from TorchRL's parts, in the shape of ``sota-implementations/ppo``: batches
+come from a batched design-conditioned env (through ecode's
+:class:`~ecode.upn.collector.FastCollector`, or TorchRL's ``Collector`` for envs
+it cannot drive), ``GAE`` computes advantages and ``ClipPPOLoss`` gives the loss.
+What TorchRL lacks and is written here: the policy bank (one UPN shared by all
+designs, or one policy per design) and the per-trial bookkeeping (score, steps,
+episodes).
 """
 from __future__ import annotations
 

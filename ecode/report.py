@@ -31,8 +31,9 @@ from pathlib import Path
 
 __all__ = ["PAPER_FINAL_RETURN", "Run", "find_runs", "main", "report", "welch_p_value"]
 
-SCHEDULERS = ("random_search", "hyperband", "ecode")
-LABELS = {"random_search": "RandomSearch", "hyperband": "HyperBand", "ecode": "ECoDe"}
+SCHEDULERS = ("random_search", "hyperband", "transform2act", "nlimb", "coadaptation", "ecode")
+LABELS = {"random_search": "RandomSearch", "hyperband": "HyperBand", "transform2act": "Transform2Act-style",
+          "nlimb": "nLimb", "coadaptation": "Coadaptation", "ecode": "ECoDe"}
 ENVS = ("cartpole", "acrobot", "hopper", "walker2d", "ant", "humanoid", "ant_broken", "max_humanoid")
 #: the paper's Table 2: final return, mean ± standard error over 10 seeds
 PAPER_FINAL_RETURN = {
@@ -40,6 +41,11 @@ PAPER_FINAL_RETURN = {
                       "walker2d": (138.3, 3.7), "ant": (-1183.1, 22.1), "humanoid": (774.1, 28.8)},
     "hyperband": {"cartpole": (432.3, 9.1), "acrobot": (-33.2, 7.6), "hopper": (823.8, 28.4),
                   "walker2d": (428.7, 4.1), "ant": (-33.4, 2.7), "humanoid": (856.8, 18.8)},
+    "transform2act": {"hopper": (545.1, 2.8), "walker2d": (614.1, 4.3), "ant": (533.3, 9.3),
+                      "humanoid": (613.2, 8.1)},
+    "nlimb": {"hopper": (967.3, 5.4), "walker2d": (1344.5, 6.6), "ant": (691.9, 5.7), "humanoid": (645.5, 3.2)},
+    "coadaptation": {"cartpole": (444.4, 5.9), "acrobot": (-29.5, 2.8), "hopper": (867.5, 71.4),
+                     "walker2d": (1568.9, 198.3), "ant": (1018.3, 203.9), "humanoid": (819.4, 26.9)},
     "ecode": {"cartpole": (464.1, 7.9), "acrobot": (-12.9, 2.4), "hopper": (1089.4, 7.1),
               "walker2d": (3297.4, 179.6), "ant": (3419.1, 128.2), "humanoid": (4110.3, 179.5)},
 }

@@ -87,6 +87,11 @@ def build(cfg: DictConfig):
         policy_mode=cfg.scheduler.policy_mode,
         seed=cfg.seed,
     )
+    if getattr(scheduler, "needs_value_fn", False):  # Coadaptation: designs chosen by the shared critic
+        if trainer.policy_mode != "shared":
+            raise ValueError(f"scheduler={cfg.scheduler.name} chooses designs with the shared critic: "
+                             f"it needs scheduler.policy_mode=shared, not {cfg.scheduler.policy_mode}")
+        scheduler.value_fn = trainer.design_values
     spu = steps_per_unit(
         int(cfg.budget.total_steps), scheduler.total_resource, scheduler.min_resource, trainer.min_trial_steps
     )

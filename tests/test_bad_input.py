@@ -17,7 +17,7 @@ def assert_one_line_error(out, *fragments):
 @pytest.mark.parametrize("overrides,fragments", [
     (["env=foo"], ["env=foo is unknown", "choose from acrobot, ant, ant_broken, cartpole, hopper"]),
     (["-m", "env=cartpole,hopperr"], ["env=hopperr is unknown", "walker2d"]),
-    (["scheduler=bar"], ["scheduler=bar is unknown", "choose from ecode, hyperband, random_search"]),
+    (["scheduler=bar"], ["scheduler=bar is unknown", "choose from coadaptation, ecode, hyperband, nlimb, random_search, transform2act"]),
     (["scheduler.search.eta=1"], ["eta=1 is invalid", ">= 2"]),
     (["scheduler.search.max_resource=0"], ["max_resource=0 is invalid", ">= 1"]),
     (["budget.total_steps=10"], ["budget.total_steps=10 is too small", "the minimum is budget.total_steps="]),

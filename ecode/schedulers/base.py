@@ -259,12 +259,14 @@ class Scheduler:
             self._batch = None
             return
         n0 = self._schedule[self._bracket_pos][1][0][0]
-        draws = self._rng.uniform(self._low, self._high, size=(n0, len(self._names)))
         first = self._next_config_id
-        self._batch = [
-            (first + k, tuple(float(x) for x in row)) for k, row in enumerate(draws)
-        ]
+        self._batch = [(first + k, design) for k, design in enumerate(self._new_designs(n0))]
         self._next_config_id += n0
+
+    def _new_designs(self, n: int) -> list[tuple[float, ...]]:
+        """The ``n`` designs the current bracket starts with: uniform draws (subclasses may choose others)."""
+        draws = self._rng.uniform(self._low, self._high, size=(n, len(self._names)))
+        return [tuple(float(x) for x in row) for row in draws]
 
     def _finish_rung(self) -> None:
         rungs = self._schedule[self._bracket_pos][1]

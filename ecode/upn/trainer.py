@@ -24,6 +24,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from ecode.envs.conditioning import DesignConditioning
 from ecode.envs.failure import DesignFailure
 from ecode.upn.collector import FastCollector, fast_collectable
 from ecode.upn.config import POLICY_MODES, PPOConfig
@@ -156,6 +157,8 @@ class PPOTrainer:
         probe = env_fn(num_envs=1)
         self._specs = (probe.observation_spec.clone(), probe.full_action_spec["action"].clone())
         self.max_episode_steps = int(probe.base_env.max_episode_steps)
+        transforms = getattr(probe.transform, "transforms", [probe.transform])
+        self._space = next((t.space for t in transforms if isinstance(t, DesignConditioning)), None)
         probe.close()
 
     # -- policies ---------------------------------------------------------------
@@ -406,6 +409,33 @@ class PPOTrainer:
         return {k: float(v.detach()) for k, v in out.items() if k.startswith("loss_")}
 
     # -- evaluation -------------------------------------------------------------
+    @torch.no_grad()
+    def design_values(self, designs: Sequence[Sequence[float]], start_design: Sequence[float],
+                      states: int = 32) -> list[float]:
+        """The shared critic's value ``V(s, θ)`` of each design, averaged over start states.
+
+        The start states are ``states`` resets of ``start_design`` (a fixed env
+        seed, so the same call gives the same values); each design's value is
+        the critic's on those observations with the design entry replaced by
+        it, as Coadaptation (Luck et al., 2020) evaluates designs on states
+        from its replay buffer. Values are in the units PPO learns from
+        (``ppo.reward_scale`` applied).
+        """
+        if self.policy_mode != "shared" or self._space is None:
+            raise ValueError("design_values needs the shared UPN (policy_mode=shared) and an env with "
+                             "a DesignConditioning transform")
+        env = self.env_fn(design=tuple(float(v) for v in start_design), num_envs=states, seed=self.seed * 1_000_003)
+        try:
+            start = env.reset()
+        finally:
+            env.close()
+        k = len(designs)
+        theta = self._space.normalize(torch.tensor([list(map(float, d)) for d in designs], dtype=torch.float64))
+        batch = start.select(*self.policy().critic.in_keys).unsqueeze(0).expand(k, states).clone()
+        batch["design"] = theta.clamp(-1.0, 1.0).unsqueeze(1).expand(k, states, theta.shape[-1])
+        values = self.policy().critic(batch)["state_value"].reshape(k, states)
+        return values.mean(1).tolist()
+
     def weights(self, design: Sequence[float] = (), key: Hashable | None = None) -> dict:
         """A copy of the actor and critic weights (and observation statistics) of a policy."""
         policy = self.policy(design, key)

@@ -367,6 +367,7 @@ def test_exports():
     assert set(schedulers.__all__) == {
         "Trial", "Scheduler", "RandomSearch", "HyperBand", "ECoDe",
         "hyperband_brackets", "total_resource", "steps_per_unit",
+        "NLimb", "Transform2ActDesign", "DesignDistributionSearch", "Coadaptation", "particle_swarm",
     }
 
 

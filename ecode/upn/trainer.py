@@ -92,6 +92,22 @@ class _Policy:
                                  keys.advantage, keys.value_target}, key=str)
         norms = [m for m in actor.modules() if isinstance(m, RunningNorm)]
         self.obs_norm = norms[0] if norms else None
+        self.params = list(self.loss.parameters())
+        self.max_grad_norm = cfg.max_grad_norm
+        # as in TorchRL's sota PPO: the whole minibatch step compiled, the backward with it
+        self.step = torch.compile(self._step) if cfg.compile else self._step
+
+    def _step(self, minibatch: TensorDictBase) -> dict[str, torch.Tensor]:
+        """One PPO minibatch step: loss, backward, gradient clip, Adam step; returns the loss terms."""
+        out = self.loss(minibatch)
+        loss = out["loss_objective"] + out["loss_critic"]
+        if "loss_entropy" in out.keys():
+            loss = loss + out["loss_entropy"]
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.params, self.max_grad_norm)
+        self.optimizer.step()
+        self.optimizer.zero_grad(set_to_none=True)
+        return {k: v.detach() for k, v in out.items() if k.startswith("loss_")}
 
     def observe(self, data: TensorDictBase) -> None:
         """Update the observation statistics with a collected batch."""
@@ -394,19 +410,11 @@ class PPOTrainer:
         flat = data.reshape(-1).select(*policy.loss_keys)
         n = flat.numel()
         minibatch = min(cfg.minibatch_size, n)
-        params = list(policy.loss.parameters())
         for _ in range(cfg.epochs):
             shuffled = flat[torch.randperm(n)]
             for lo in range(0, n, minibatch):
-                out = policy.loss(shuffled[lo:lo + minibatch])
-                loss = out["loss_objective"] + out["loss_critic"]
-                if "loss_entropy" in out.keys():
-                    loss = loss + out["loss_entropy"]
-                policy.optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
-                policy.optimizer.step()
-        return {k: float(v.detach()) for k, v in out.items() if k.startswith("loss_")}
+                losses = policy.step(shuffled[lo:lo + minibatch])
+        return {k: float(v) for k, v in losses.items()}
 
     # -- evaluation -------------------------------------------------------------
     @torch.no_grad()

@@ -1,3 +1,4 @@
+import copy
 import functools
 import math
 
@@ -194,3 +195,28 @@ def test_evaluate_with_earlier_weights_then_gives_the_policy_its_own_back():
     other.policy((0.5,)).critic.load_state_dict(earlier["critic"])
     other.trials_run = t.trials_run - 1  # the same evaluation env seed
     assert with_earlier == other.evaluate((0.5,), episodes=3)
+
+
+def test_compiled_minibatch_steps_learn_what_eager_ones_do():
+    """ppo.compile=true: the same update through torch.compile, equal up to float rounding."""
+    eager, compiled = trainer(), trainer(compile=True)
+    policy_e, policy_c = eager.policy(), compiled.policy()
+    policy_c.load_state_dict(policy_e.state_dict())
+    env = eager._make_env((1.0,), 4)
+    with torch.no_grad():
+        data = env.rollout(64, policy_e.actor, break_when_any_done=False)
+    before = copy.deepcopy(policy_e.actor.state_dict())
+    for _ in range(2):  # the second update runs the compiled graph again, with Adam's state
+        torch.manual_seed(0)
+        losses_e = eager._update(policy_e, data.clone())
+        torch.manual_seed(0)
+        losses_c = compiled._update(policy_c, data.clone())
+    assert losses_e.keys() == losses_c.keys()
+    for k in losses_e:
+        assert losses_c[k] == pytest.approx(losses_e[k], rel=1e-3, abs=1e-5), k
+    after_e, after_c = policy_e.actor.state_dict(), policy_c.actor.state_dict()
+    assert any(not torch.equal(after_e[k], before[k]) for k in before)  # it did train
+    for k in after_e:
+        torch.testing.assert_close(after_c[k], after_e[k], atol=1e-5, rtol=1e-4)
+    with pytest.raises(ValueError, match="ppo.compile='yes' is invalid"):
+        PPOConfig(compile="yes")

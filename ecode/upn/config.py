@@ -27,7 +27,10 @@ class PPOConfig:
 
     ``compile=True`` runs each minibatch step (loss, backward, gradient clip,
     Adam) through ``torch.compile``, once per policy: worth it for the shared
-    UPN, costly with per-design policies (each new policy compiles anew).
+    UPN, costly with per-design policies (each new policy compiles anew);
+    ``"auto"`` compiles for the shared UPN only. On Hopper it makes PPO 1.38x
+    faster, on CartPole's 2048-sample minibatches not at all
+    (``benchmarks/results/compile_update.md``).
 
     Examples:
         >>> cfg = PPOConfig(num_envs=8, frames_per_batch=256)
@@ -54,7 +57,7 @@ class PPOConfig:
     score_episodes: int = 10
     eval_episodes: int = 10
     collector: str = "auto"
-    compile: bool = False
+    compile: bool | str = False
 
     def __post_init__(self):
         for name in ("num_envs", "frames_per_batch", "epochs", "minibatch_size",
@@ -74,8 +77,8 @@ class PPOConfig:
             raise ValueError(f"ppo.reward_scale={self.reward_scale!r} is invalid: must be > 0")
         if not self.lr > 0:
             raise ValueError(f"ppo.lr={self.lr!r} is invalid: must be > 0")
-        if not isinstance(self.compile, bool):
-            raise ValueError(f"ppo.compile={self.compile!r} is invalid: must be true or false")
+        if not isinstance(self.compile, bool) and self.compile != "auto":
+            raise ValueError(f"ppo.compile={self.compile!r} is invalid: choose from true, false, auto")
         self.hidden_sizes = [int(h) for h in self.hidden_sizes]
 
     def to_dict(self) -> dict:

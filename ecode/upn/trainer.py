@@ -71,7 +71,7 @@ class TrialResult:
 class _Policy:
     """An actor-critic with its PPO loss, advantage module and optimiser."""
 
-    def __init__(self, actor, critic, cfg: PPOConfig):
+    def __init__(self, actor, critic, cfg: PPOConfig, compile: bool = False):
         self.actor, self.critic = actor, critic
         self.advantage = GAE(gamma=cfg.gamma, lmbda=cfg.lmbda, value_network=critic, average_gae=False)
         self.loss = ClipPPOLoss(
@@ -95,7 +95,7 @@ class _Policy:
         self.params = list(self.loss.parameters())
         self.max_grad_norm = cfg.max_grad_norm
         # as in TorchRL's sota PPO: the whole minibatch step compiled, the backward with it
-        self.step = torch.compile(self._step) if cfg.compile else self._step
+        self.step = torch.compile(self._step) if compile else self._step
 
     def _step(self, minibatch: TensorDictBase) -> dict[str, torch.Tensor]:
         """One PPO minibatch step: loss, backward, gradient clip, Adam step; returns the loss terms."""
@@ -194,7 +194,8 @@ class PPOTrainer:
             actor, critic = make_upn(*self._specs, hidden_sizes=self.config.hidden_sizes,
                                      normalize_observations=self.config.normalize_observations)
             torch.random.set_rng_state(generator_state)
-            self._policies[key] = _Policy(actor, critic, self.config)
+            compile = self.config.compile is True or (self.config.compile == "auto" and self.policy_mode == "shared")
+            self._policies[key] = _Policy(actor, critic, self.config, compile=compile)
         return self._policies[key]
 
     def _make_env(self, design, num_envs: int, transforms: bool = True) -> TransformedEnv:

@@ -1,5 +1,6 @@
 import copy
 import functools
+import inspect
 import math
 
 import pytest
@@ -220,3 +221,6 @@ def test_compiled_minibatch_steps_learn_what_eager_ones_do():
         torch.testing.assert_close(after_c[k], after_e[k], atol=1e-5, rtol=1e-4)
     with pytest.raises(ValueError, match="ppo.compile='yes' is invalid"):
         PPOConfig(compile="yes")
+    # "auto" compiles the shared UPN's step only (a per-design policy would compile anew for each design)
+    assert not inspect.ismethod(trainer(compile="auto").policy().step)
+    assert inspect.ismethod(trainer("per_design", compile="auto").policy((1.0,)).step)

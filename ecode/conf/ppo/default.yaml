@@ -15,4 +15,5 @@ hidden_sizes: [64, 64, 64]
 score: train              # train: mean of the trial's last score_episodes episodes | eval: deterministic episodes (counted in the budget)
 score_episodes: 10
 eval_episodes: 10
+compile: false            # true | auto (shared UPN only): torch.compile the minibatch step; no gain on classic control
 collector: auto           # auto: fast where the env allows, else torchrl | fast (ecode.upn.collector.FastCollector) | torchrl (torchrl.collectors.Collector)

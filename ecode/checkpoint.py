@@ -111,17 +111,19 @@ def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix[:-1]: value}
 
 
-def config_diff(saved: dict[str, Any], current: dict[str, Any]) -> list[str]:
-    """Dotted keys whose values differ, as ``"key: saved -> current"`` lines.
+def config_diff(saved: dict[str, Any], current: dict[str, Any]) -> tuple[list[str], list[str]]:
+    """``(differences, added)``: dotted keys whose values differ, as ``"key: saved -> current"`` lines,
+    and the keys only ``current`` has (settings added to ecode after ``saved`` was written), as ``"key=value"``.
 
     Examples:
-        >>> config_diff({"seed": 0, "ppo": {"lr": 0.1}}, {"seed": 0, "ppo": {"lr": 0.2}})
-        ['ppo.lr: 0.1 -> 0.2']
+        >>> config_diff({"seed": 0, "ppo": {"lr": 0.1}}, {"seed": 0, "ppo": {"lr": 0.2, "compile": False}})
+        (['ppo.lr: 0.1 -> 0.2'], ['ppo.compile=False'])
     """
     a, b = _flatten(saved), _flatten(current)
     missing = object()
-    return [
+    differences = [
         f"{key}: {a.get(key, '(absent)')} -> {b.get(key, '(absent)')}"
         for key in sorted(set(a) | set(b), key=str)
-        if a.get(key, missing) != b.get(key, missing)
+        if key in a and a.get(key) != b.get(key, missing)
     ]
+    return differences, [f"{key}={b[key]}" for key in sorted(set(b) - set(a), key=str)]

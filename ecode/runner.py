@@ -167,7 +167,9 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     best_weights = None  # the policy as it was when the best trial so far ended
     if ckpt_path.exists():
         saved = load_checkpoint(ckpt_path)
-        diff = config_diff(saved["config"], config)
+        diff, added = config_diff(saved["config"], config)
+        if added:  # a run started by an earlier ecode: its settings since added take their current values
+            log.warning("%s was started before these settings existed; resuming with %s", run_dir, ", ".join(added))
         if diff:
             raise CheckpointError(
                 f"{run_dir} holds a run of a different config ({'; '.join(diff)}): refusing to resume it; "

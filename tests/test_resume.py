@@ -1,4 +1,5 @@
 """Checkpoints: a run killed at any moment and resumed ends exactly as an uninterrupted one."""
+import contextlib
 import errno
 import json
 import random
@@ -13,6 +14,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 import ecode.checkpoint
+import ecode.runner
 from ecode.checkpoint import CheckpointError, load_checkpoint
 from ecode.runner import run
 from tests.cli import ROOT, cli
@@ -134,3 +136,38 @@ def test_a_corrupt_checkpoint_is_refused(reference_dir, tmp_path, damage):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "corrupt or truncated" in lines[0] and "refusing to start over" in lines[0]
     assert path.read_bytes() != data  # left as it was found, for the user to inspect
+
+
+def test_a_run_from_before_a_setting_existed_resumes_with_a_warning(reference, tmp_path, caplog):
+    cfg = _config()
+    run_dir = tmp_path / "old"
+    with pytest.raises(KeyboardInterrupt), _stop_after_trials(3):
+        run(cfg, run_dir)
+    saved = load_checkpoint(run_dir / "checkpoint.pt")
+    del saved["config"]["ppo"]["compile"]  # as written by an ecode without ppo.compile
+    ecode.checkpoint.save_checkpoint(run_dir / "checkpoint.pt", saved)
+    with caplog.at_level("WARNING", logger="ecode"):
+        run(cfg, run_dir)
+    assert "started before these settings existed; resuming with ppo.compile=False" in caplog.text
+    assert outcome(run_dir) == reference
+    saved["config"]["ppo"]["lr"] = 0.5  # a setting that differs is still refused
+    saved["config"]["ppo"]["compile"] = False
+    ecode.checkpoint.save_checkpoint(run_dir / "checkpoint.pt", saved)
+    with pytest.raises(CheckpointError, match="ppo.lr: 0.5 -> 0.001"):
+        run(cfg, run_dir)
+
+
+@contextlib.contextmanager
+def _stop_after_trials(n: int):
+    """Raises KeyboardInterrupt in the run loop once ``n`` checkpoints are written."""
+    real, calls = ecode.checkpoint.save_checkpoint, []
+
+    def save_then_maybe_stop(*args, **kwargs):
+        real(*args, **kwargs)
+        calls.append(1)
+        if len(calls) == n:
+            raise KeyboardInterrupt
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(ecode.runner, "save_checkpoint", save_then_maybe_stop)
+        yield

@@ -8,7 +8,7 @@ from hydra import compose, initialize_config_dir
 
 from ecode.runner import run
 from ecode.upn import PPOTrainer
-from tests.cli import ROOT, cli
+from tests.cli import ROOT
 
 BASELINES = ("nlimb", "coadaptation", "transform2act")
 # CartPole, 64-frame PPO batches: rounds of 2 designs (nLimb, Transform2Act) or 5 trials (Coadaptation)
@@ -43,9 +43,8 @@ def outcome(run_dir: Path):
 
 
 @pytest.mark.parametrize("name", BASELINES)
-def test_cli_run_spends_the_budget_and_writes_the_usual_results(name, tmp_path):
-    out = cli(f"scheduler={name}", *SMALL[name], *PPO, f"hydra.run.dir={tmp_path}")
-    assert out.returncode == 0, out.stderr
+def test_a_run_spends_the_budget_and_writes_the_usual_results(name, tmp_path):
+    run(config(name), tmp_path)
     trials, summary = outcome(tmp_path)
     n = 4 * 2 + 1 if name != "coadaptation" else 5
     assert len(trials) == summary["n_trials"] == n

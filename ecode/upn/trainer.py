@@ -170,6 +170,7 @@ class PPOTrainer:
         #: episodes that ended in the batch); the run loop logs them
         self.on_iteration: Callable[[dict[str, float]], None] | None = None
         self._policies: dict[Hashable, _Policy] = {}
+        self._start_states = None  # design_values' last (start design, states) and their reset
         probe = env_fn(num_envs=1)
         self._specs = (probe.observation_spec.clone(), probe.full_action_spec["action"].clone())
         self.max_episode_steps = int(probe.base_env.max_episode_steps)
@@ -433,11 +434,14 @@ class PPOTrainer:
         if self.policy_mode != "shared" or self._space is None:
             raise ValueError("design_values needs the shared UPN (policy_mode=shared) and an env with "
                              "a DesignConditioning transform")
-        env = self.env_fn(design=tuple(float(v) for v in start_design), num_envs=states, seed=self.seed * 1_000_003)
-        try:
-            start = env.reset()
-        finally:
-            env.close()
+        key = (tuple(float(v) for v in start_design), states)
+        if self._start_states is None or self._start_states[0] != key:  # a swarm asks many times per start design
+            env = self.env_fn(design=key[0], num_envs=states, seed=self.seed * 1_000_003)
+            try:
+                self._start_states = (key, env.reset())
+            finally:
+                env.close()
+        start = self._start_states[1]
         k = len(designs)
         theta = self._space.normalize(torch.tensor([list(map(float, d)) for d in designs], dtype=torch.float64))
         batch = start.select(*self.policy().critic.in_keys).unsqueeze(0).expand(k, states).clone()

@@ -109,6 +109,15 @@ class DesignDistributionSearch(Scheduler):
             ``total_resource(hyperband_brackets(max_resource, eta)) // (designs_per_round * resource)``.
         max_resource, eta: only used for the default ``rounds``.
         seed: seed of the draws.
+
+    Examples:
+        >>> from types import SimpleNamespace
+        >>> space = SimpleNamespace(names=("x",), low=(0.0,), high=(1.0,))
+        >>> search = NLimb(space, designs_per_round=4, rounds=3)  # a subclass
+        >>> [(bracket, rungs) for bracket, rungs in search.schedule]
+        [(0, ((4, 1),)), (1, ((4, 1),)), (2, ((4, 1),)), (3, ((1, 1),))]
+        >>> len(search.ask_rung()), search.n_trials
+        (4, 13)
     """
 
     def __init__(self, space: Any, designs_per_round: int = 8, resource: int = 1, rounds: int | None = None,

@@ -30,17 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import check_int
+from ._validation import check_float, check_int
 from .base import Scheduler
 from .brackets import hyperband_brackets, total_resource
-
-
-def _check_float(value: object, name: str, low: float, high: float | None = None) -> float:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or value <= low or (high is not None and value > high):
-        allowed = f"in ({low}, {high}]" if high is not None else f"> {low}"
-        raise ValueError(f"{name}={value!r} is invalid: {name} must be a number {allowed}")
-    return float(value)
 
 
 class _Adam:
@@ -244,9 +236,9 @@ class NLimb(DesignDistributionSearch):
                  lr: float = 0.05, designs_per_round: int = 8, resource: int = 1, rounds: int | None = None,
                  max_resource: int = 27, eta: int = 3, seed: int = 0) -> None:
         self.components = check_int(components, "components", 1)
-        self.init_std = _check_float(init_std, "init_std", 0.0)
-        self.min_std = _check_float(min_std, "min_std", 0.0)
-        self.lr = _check_float(lr, "lr", 0.0)
+        self.init_std = check_float(init_std, "init_std", 0.0)
+        self.min_std = check_float(min_std, "min_std", 0.0)
+        self.lr = check_float(lr, "lr", 0.0)
         super().__init__(space, designs_per_round, resource, rounds, max_resource, eta, seed)
         self.prune_every = max(1, self.rounds // (math.ceil(math.log2(self.components)) + 1))
 
@@ -362,11 +354,11 @@ class Transform2ActDesign(DesignDistributionSearch):
     def __init__(self, space: Any, init_std: float = 0.5, min_std: float = 0.05, lr: float = 0.05,
                  ppo_epochs: int = 10, clip_epsilon: float = 0.2, designs_per_round: int = 8, resource: int = 1,
                  rounds: int | None = None, max_resource: int = 27, eta: int = 3, seed: int = 0) -> None:
-        self.init_std = _check_float(init_std, "init_std", 0.0)
-        self.min_std = _check_float(min_std, "min_std", 0.0)
-        self.lr = _check_float(lr, "lr", 0.0)
+        self.init_std = check_float(init_std, "init_std", 0.0)
+        self.min_std = check_float(min_std, "min_std", 0.0)
+        self.lr = check_float(lr, "lr", 0.0)
         self.ppo_epochs = check_int(ppo_epochs, "ppo_epochs", 1)
-        self.clip_epsilon = _check_float(clip_epsilon, "clip_epsilon", 0.0, 1.0)
+        self.clip_epsilon = check_float(clip_epsilon, "clip_epsilon", 0.0, 1.0)
         super().__init__(space, designs_per_round, resource, rounds, max_resource, eta, seed)
 
     def _init_distribution(self, dim: int, rng: np.random.Generator) -> None:

@@ -268,6 +268,11 @@ class Scheduler:
         draws = self._rng.uniform(self._low, self._high, size=(n, len(self._names)))
         return [tuple(float(x) for x in row) for row in draws]
 
+    def _from_box(self, u: np.ndarray) -> list[tuple[float, ...]]:
+        """Designs (own units) of points ``u`` ``[n, dim]`` of the normalised box ``[-1, 1]^dim`` (clipped to it)."""
+        low, high = np.asarray(self._low), np.asarray(self._high)
+        return [tuple(float(x) for x in row) for row in low + (np.clip(u, -1.0, 1.0) + 1.0) * 0.5 * (high - low)]
+
     def _finish_rung(self) -> None:
         rungs = self._schedule[self._bracket_pos][1]
         if self._rung_pos + 1 == len(rungs):

@@ -116,16 +116,13 @@ class Coadaptation(Scheduler):
         if self.value_fn is None:
             raise RuntimeError("Coadaptation needs value_fn (designs, start_design) -> values before its "
                                f"design {k}: bind it, e.g. scheduler.value_fn = trainer.design_values")
-        low, high = np.asarray(self._low), np.asarray(self._high)
         start = self._trials[max(self._trials)].design  # the design trained last
 
-        def designs(u: np.ndarray) -> list[tuple[float, ...]]:
-            return [tuple(float(x) for x in row) for row in low + (u + 1.0) * 0.5 * (high - low)]
-
         def objective(u: np.ndarray) -> np.ndarray:
-            return np.asarray(self.value_fn(designs(u), start), dtype=float)
+            return np.asarray(self.value_fn(self._from_box(u), start), dtype=float)
 
-        return designs(particle_swarm(objective, len(low), self._rng, self.particles, self.iterations)[None])
+        best = particle_swarm(objective, len(self._names), self._rng, self.particles, self.iterations)
+        return self._from_box(best[None])
 
     def _config(self) -> dict[str, Any]:
         config = super()._config()

@@ -127,15 +127,10 @@ class DesignDistributionSearch(Scheduler):
         self._init_distribution(len(space.names), self._draw_rng)
         super().__init__(space, schedule, seed=seed)
 
-    # -- design units <-> the normalised box --------------------------------------
-    def _to_design(self, u: np.ndarray) -> tuple[float, ...]:
-        low, high = np.asarray(self._low), np.asarray(self._high)
-        return tuple(float(x) for x in low + (np.clip(u, -1.0, 1.0) + 1.0) * 0.5 * (high - low))
-
     # -- the schedule -------------------------------------------------------------
     def _new_designs(self, n: int) -> list[tuple[float, ...]]:
         self._draws = self._draw(n) if self._bracket_pos < self.rounds else [(self._mode(), -1)]
-        return [self._to_design(u) for u, _ in self._draws]
+        return self._from_box(np.stack([u for u, _ in self._draws]))
 
     def _finish_rung(self) -> None:
         if self._bracket_pos < self.rounds:
@@ -147,9 +142,9 @@ class DesignDistributionSearch(Scheduler):
 
     def best(self):
         """The mode's trial once it is told (the search's result); before that, the best told trial."""
-        final = [t for t in self._trials.values() if t.bracket == self.rounds]
-        if final and final[0].trial_id in self._scores:
-            return final[0], self._scores[final[0].trial_id]
+        mode_trial = self.n_trials - 1  # trial ids run 0, 1, ... in ask order; the mode's is the last
+        if mode_trial in self._scores:
+            return self._trials[mode_trial], self._scores[mode_trial]
         return super().best()
 
     # -- state --------------------------------------------------------------------

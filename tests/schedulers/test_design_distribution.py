@@ -94,7 +94,7 @@ def test_nlimb_prunes_to_one_component():
     assert live[:5] == [8, 8, 8, 8, 4] and live[8] == 2 and live[12:16] == [1] * 4
     mode = search.best()[0].design
     alive = np.flatnonzero(search._alive)
-    assert len(alive) == 1 and search._to_design(search._means[alive[0]]) == mode
+    assert len(alive) == 1 and search._from_box(search._means[alive[0]][None])[0] == mode
 
 
 def test_transform2act_steps_raise_ppo_clipped_surrogate():

@@ -444,9 +444,10 @@ class PPOTrainer:
         start = self._start_states[1]
         k = len(designs)
         theta = self._space.normalize(torch.tensor([list(map(float, d)) for d in designs], dtype=torch.float64))
-        batch = start.select(*self.policy().critic.in_keys).unsqueeze(0).expand(k, states).clone()
+        critic = self.policy().critic
+        batch = start.select(*critic.in_keys).unsqueeze(0).expand(k, states).clone()
         batch["design"] = theta.clamp(-1.0, 1.0).unsqueeze(1).expand(k, states, theta.shape[-1])
-        values = self.policy().critic(batch)["state_value"].reshape(k, states)
+        values = critic(batch)["state_value"].reshape(k, states)
         return values.mean(1).tolist()
 
     def weights(self, design: Sequence[float] = (), key: Hashable | None = None) -> dict:

@@ -135,6 +135,8 @@ def _finite(x: float) -> float | None:
 
 #: config keys that do not change a run's results (a resumed run may differ in them)
 VOLATILE_KEYS = ("progress", "logger", "resume", "render")
+#: recorded config keys that change a run's speed, never its numbers: a resumed run may differ in them
+SPEED_KEYS = ("env.nthread",)
 
 
 def run_config(cfg: DictConfig) -> dict:
@@ -168,6 +170,10 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     if ckpt_path.exists():
         saved = load_checkpoint(ckpt_path)
         diff, added = config_diff(saved["config"], config)
+        speed = [line for line in diff if line.split(":", 1)[0] in SPEED_KEYS]
+        if speed:
+            log.info("resuming %s with other speed settings (%s)", run_dir, "; ".join(speed))
+            diff = [line for line in diff if line not in speed]
         if added:  # a run started by an earlier ecode: its settings since added take their current values
             log.warning("%s was started before these settings existed; resuming with %s", run_dir, ", ".join(added))
         if diff:

@@ -157,6 +157,23 @@ def test_a_run_from_before_a_setting_existed_resumes_with_a_warning(reference, t
         run(cfg, run_dir)
 
 
+def test_a_run_resumes_with_another_physics_thread_count(tmp_path, caplog):
+    overrides = ["env=hopper", "scheduler=random_search", "scheduler.search.n_trials=2", "ppo.num_envs=2",
+                 "ppo.frames_per_batch=64", "ppo.min_steps_per_env=32", "ppo.minibatch_size=32", "ppo.epochs=1",
+                 "ppo.compile=false", "budget.total_steps=256", "final_eval_episodes=1", "progress=false", "logger="]
+    with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
+        cfg = compose("config", overrides=[*overrides, "env.nthread=2"])
+        resumed = compose("config", overrides=[*overrides, "env.nthread=1"])
+    reference = run(cfg, tmp_path / "reference")
+    with pytest.raises(KeyboardInterrupt), _stop_after_trials(1):
+        run(cfg, tmp_path / "run")
+    with caplog.at_level("INFO", logger="ecode"):
+        summary = run(resumed, tmp_path / "run")
+    assert "with other speed settings (env.nthread: 2 -> 1)" in caplog.text
+    strip = lambda d: {k: v for k, v in d.items() if k not in VOLATILE}  # noqa: E731
+    assert strip(summary) == strip(reference)  # the thread count changes no number
+
+
 @contextlib.contextmanager
 def _stop_after_trials(n: int):
     """Raises KeyboardInterrupt in the run loop once ``n`` checkpoints are written."""

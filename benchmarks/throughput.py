@@ -3,7 +3,7 @@
 Usage:
     python benchmarks/throughput.py [--envs cartpole hopper walker2d ant humanoid]
                                     [--backend batched] [--nthread 2] [--steps 20000]
-                                    [--out benchmarks/results/throughput]
+                                    [--ppo-steps 135168] [--repeats 3] [--out benchmarks/results/throughput]
 
 For each env, in one run on this machine, it measures (env steps per second):
 
@@ -13,7 +13,10 @@ For each env, in one run on this machine, it measures (env steps per second):
 * ``collect``: ecode's ``FastCollector`` (what training uses) over ``make_env`` with the UPN actor
   (``ppo.num_envs`` envs); ``torchrl_collect``: TorchRL's ``Collector`` on the same env and actor;
 * ``ppo``: ecode's end-to-end PPO (``PPOTrainer.train``: collection and updates) with the env's
-  ``conf/ppo/<env>.yaml`` settings;
+  ``conf/ppo/<env>.yaml`` settings (compiled: the trial's second run; the first holds the compile);
+  ``update_ms``: its update's ms per minibatch step; ``plain_update_ms``: the same step in plain
+  PyTorch (no TorchRL, no TensorDict), a floor; ``update_ceiling``: the env steps/s that the
+  update's cost alone allows;
 * ``sb3_ppo``: Stable-Baselines3 PPO (MlpPolicy, 1 env, its defaults), if installed
   (``pip install -e ".[bench]"``); skipped otherwise.
 
@@ -121,11 +124,76 @@ def collect_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict, fa
     return rate
 
 
-def ppo_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict) -> tuple[float, float, int]:
-    """(env steps/s, share of time in PPO updates, sub-envs) of one trial of ``steps``."""
+def ppo_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict) -> dict:
+    """ecode's end-to-end PPO on one trial of ``steps``: env steps/s, share of time in updates, sub-envs and
+    update ms per minibatch step. With ``ppo.compile``, the trial is measured the second time it runs: the
+    first, of the same shapes, holds the one-off compile (and any recompile for a shape)."""
     trainer = PPOTrainer(functools.partial(make_env, env_name, **env_kwargs), cfg, seed=0)
-    result = trainer.train(get_design_space(env_name).default, steps)
-    return result.steps / result.wall_time_s, result.update_time_s / result.wall_time_s, result.num_envs
+    design = get_design_space(env_name).default
+    if cfg.compile is not False:  # "auto" compiles the shared UPN, which this trainer is
+        trainer.train(design, steps)
+    result = trainer.train(design, steps)
+    batch = result.num_envs * (result.steps // (result.iterations * result.num_envs))
+    minibatch_steps = result.iterations * cfg.epochs * -(-batch // min(cfg.minibatch_size, batch))
+    return {"ppo": result.steps / result.wall_time_s, "ppo_update_share": result.update_time_s / result.wall_time_s,
+            "ppo_num_envs": result.num_envs, "update_ms": 1e3 * result.update_time_s / minibatch_steps}
+
+
+def plain_update_ms(env_name: str, cfg: PPOConfig, steps: int = 300) -> float:
+    """ms per PPO minibatch step written in plain PyTorch, no TorchRL or TensorDict: the same actor and critic
+    MLPs on [observation, design], the clipped loss with a Gaussian (continuous) or categorical log-prob, backward,
+    gradient clip and fused Adam on ``cfg.minibatch_size`` samples. A floor for ecode's TorchRL update:
+    what this machine's PyTorch needs for the same work."""
+    env = make_env(env_name, num_envs=1)
+    n_in = sum(env.observation_spec[k].shape[-1] for k in ("observation", "design"))
+    discrete = not env.action_spec.dtype.is_floating_point
+    n_act = env.action_spec.space.n if discrete else env.action_spec.shape[-1]
+    env.close()
+
+    def mlp(out: int) -> torch.nn.Sequential:
+        layers, width = [], n_in
+        for hidden in cfg.hidden_sizes:
+            layers += [torch.nn.Linear(width, hidden), torch.nn.Tanh()]
+            width = hidden
+        return torch.nn.Sequential(*layers, torch.nn.Linear(width, out))
+
+    actor, critic = mlp(n_act if discrete else 2 * n_act), mlp(1)
+    params = [*actor.parameters(), *critic.parameters()]
+    optimizer = torch.optim.Adam(params, lr=cfg.lr, fused=True)
+    b = cfg.minibatch_size
+    x, adv, old_log_prob, target = torch.randn(b, n_in), torch.randn(b), torch.randn(b), torch.randn(b, 1)
+    action = torch.randint(n_act, (b,)) if discrete else torch.rand(b, n_act) * 1.8 - 0.9
+
+    def step() -> None:
+        out = actor(x)
+        if discrete:
+            log_prob = out.log_softmax(-1).gather(-1, action[:, None])[:, 0]
+        else:
+            loc, scale = out.chunk(2, -1)
+            dist = torch.distributions.Normal(loc, torch.nn.functional.softplus(scale) + 1e-4)
+            log_prob = dist.log_prob(torch.atanh(action)).sum(-1) - torch.log1p(-action.pow(2)).sum(-1)
+        ratio = (log_prob - old_log_prob).exp()
+        a = (adv - adv.mean()) / (adv.std() + 1e-8)
+        loss = -torch.min(ratio * a, ratio.clamp(1 - cfg.clip_epsilon, 1 + cfg.clip_epsilon) * a).mean()
+        loss = loss + cfg.critic_coeff * (critic(x) - target).pow(2).mean()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm, foreach=True)
+        optimizer.step()
+        optimizer.zero_grad(set_to_none=True)
+
+    for _ in range(30):
+        step()
+    start = time.perf_counter()
+    for _ in range(steps):
+        step()
+    return 1e3 * (time.perf_counter() - start) / steps
+
+
+def update_ceiling(cfg: PPOConfig, update_ms: float) -> float:
+    """The env steps/s PPO could reach if collection were free: a ``frames_per_batch`` batch costs
+    ``epochs * ceil(frames_per_batch / minibatch_size)`` minibatch steps of ``update_ms``."""
+    steps = cfg.epochs * -(-cfg.frames_per_batch // cfg.minibatch_size)
+    return cfg.frames_per_batch / (steps * update_ms / 1e3)
 
 
 def sb3_rate(gym_id: str, steps: int) -> float | None:
@@ -147,8 +215,14 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20_000)
     parser.add_argument("--ppo-steps", type=int, default=135_168,
                         help="steps of the end-to-end PPO trial (default: ECoDe's largest trial at 2.13M, 27 units)")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="the short measurements (all but the PPO trial and SB3) report the best of this many")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "throughput"))
     args = parser.parse_args()
+
+    def best(measure, *a, **kw) -> float:  # this VM's speed drifts by up to 2x within minutes: best of n
+        return max(measure(*a, **kw) for _ in range(args.repeats))
+
     torch.set_num_threads(1)
 
     rows = []
@@ -163,14 +237,17 @@ def main() -> None:
                "backend": (f"{args.backend}, nthread {args.nthread}" if args.backend == "batched" else args.backend)
                if mujoco_env else "torch (native)"}
         if mujoco_env:
-            row["physics_1core"] = physics_rate(gym_id, args.steps, 1)
-            row["physics_2cores"] = physics_rate(gym_id, args.steps, 2)
-        row["gymnasium"] = gymnasium_rate(gym_id, args.steps)
+            row["physics_1core"] = best(physics_rate, gym_id, args.steps, 1)
+            row["physics_2cores"] = best(physics_rate, gym_id, args.steps, 2)
+        row["gymnasium"] = best(gymnasium_rate, gym_id, args.steps)
         collect_steps = args.steps * (10 if not mujoco_env else 1)
-        row["collect"] = collect_rate(env, cfg, collect_steps, env_kwargs, fast=True)
-        row["torchrl_collect"] = collect_rate(env, cfg, collect_steps, env_kwargs, fast=False)
+        row["collect"] = best(collect_rate, env, cfg, collect_steps, env_kwargs, fast=True)
+        row["torchrl_collect"] = best(collect_rate, env, cfg, collect_steps, env_kwargs, fast=False)
         ppo_steps = args.ppo_steps * (3 if not mujoco_env else 1)
-        row["ppo"], row["ppo_update_share"], row["ppo_num_envs"] = ppo_rate(env, cfg, ppo_steps, env_kwargs)
+        row.update(ppo_rate(env, cfg, ppo_steps, env_kwargs))
+        row["plain_update_ms"] = min(plain_update_ms(env, cfg) for _ in range(args.repeats))
+        row["update_ceiling"] = update_ceiling(cfg, row["update_ms"])
+        row["compile"] = cfg.compile
         row["sb3_ppo"] = sb3_rate(gym_id, args.steps)
         row["ppo_vs_sb3"] = row["ppo"] / row["sb3_ppo"] if row["sb3_ppo"] else None
         row["ppo_vs_physics_2cores"] = row["ppo"] / row["physics_2cores"] if mujoco_env else None
@@ -198,6 +275,18 @@ def main() -> None:
                      f"{fmt(r['gymnasium'])} | {fmt(r['collect'])} | {fmt(r['torchrl_collect'])} | "
                      f"{fmt(r['ppo'])} ({r['ppo_num_envs']}, {r['ppo_update_share']:.0%}) | "
                      f"{fmt(r['sb3_ppo'], 'not installed')} | {fmt(r['ppo_vs_sb3'])} | {fmt(r['ppo_vs_physics_2cores'])} |")
+    lines += ["", "Where the time goes: the PPO update's cost per minibatch step, ecode's (TorchRL's `ClipPPOLoss` "
+              "and modules, `ppo.compile` as configured) against the same step in plain PyTorch, and the env steps/s "
+              "that update cost alone allows (collection free).", "",
+              "| env | ppo.compile | minibatch, epochs, frames per batch | ecode update ms / minibatch | "
+              "plain PyTorch ms / minibatch | update-bound ceiling (steps/s) | ecode collect + update predicted |",
+              "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        cfg = ppo_config(r["env"])
+        predicted = 1 / (1 / r["collect"] + 1 / r["update_ceiling"])
+        lines.append(f"| {r['env']} | {r['compile']} | {cfg.minibatch_size}, {cfg.epochs}, {cfg.frames_per_batch} | "
+                     f"{r['update_ms']:.2f} | {r['plain_update_ms']:.2f} | {fmt(r['update_ceiling'])} | "
+                     f"{fmt(predicted)} |")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
 
 

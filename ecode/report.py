@@ -5,7 +5,8 @@ directories and writes a markdown report:
 
 * **Table 2** shape: final return, mean ± standard error over seeds, per env ×
   scheduler, with the number of seeds and the budget, and the paper's numbers;
-* **Welch's t-test** of ECoDe against each baseline per env (two-sided p-value);
+* **Welch's t-test** of ECoDe against each baseline per env, and of HyperBand against
+  RandomSearch (two-sided p-values);
 * **Table 3** shape: CartPole's best pole length per budget (710K, 2.13M, 2.84M);
 * **Table 4** shape: wall time per run, beside the paper's 64-core run times;
 * with ``--plots DIR``: PNG figures (best-so-far score against env steps per
@@ -167,22 +168,25 @@ def report(runs: list[Run]) -> str:
         lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
     lines.append("")
 
-    if "ecode" in schedulers:
-        lines += ["## ECoDe against each baseline (Welch's t-test, two-sided)", "",
-                  "| env | baseline | ECoDe | baseline | ECoDe better | p |", "|---|---|---|---|---|---|"]
-        for env in envs:
-            budget = budget_of(env, "ecode")
-            ours = _finals(groups.get((env, "ecode", budget), [])) if budget else []
-            for baseline in schedulers:
-                theirs = _finals(groups.get((env, baseline, budget), [])) if baseline != "ecode" and budget else []
-                if not ours or not theirs:
-                    continue
-                p = welch_p_value(ours, theirs)
-                better = statistics.fmean(ours) > statistics.fmean(theirs)
-                lines.append(f"| {env} | {LABELS.get(baseline, baseline)} | {_fmt(mean_se(ours))} | "
-                             f"{_fmt(mean_se(theirs))} | {'yes' if better else 'no'} | "
-                             f"{'–' if p is None else f'{p:.3g}'} |")
-        lines.append("")
+    # the paper's claim is the order ECoDe > HyperBand > RandomSearch: ECoDe against each baseline, and its two steps
+    pairs = [("ecode", other) for other in schedulers if other != "ecode" and "ecode" in schedulers]
+    pairs += [("hyperband", "random_search")] if {"hyperband", "random_search"} <= set(schedulers) else []
+    rows = []
+    for env in envs:
+        for method, other in pairs:
+            budget = budget_of(env, method)
+            ours = _finals(groups.get((env, method, budget), [])) if budget else []
+            theirs = _finals(groups.get((env, other, budget), [])) if budget else []
+            if not ours or not theirs:
+                continue
+            p = welch_p_value(ours, theirs)
+            better = statistics.fmean(ours) > statistics.fmean(theirs)
+            rows.append(f"| {env} | {LABELS.get(method, method)} | {LABELS.get(other, other)} | {_fmt(mean_se(ours))} | "
+                        f"{_fmt(mean_se(theirs))} | {'yes' if better else 'no'} | {'–' if p is None else f'{p:.3g}'} |")
+    if rows:
+        lines += ["## ECoDe against each baseline, HyperBand against RandomSearch (Welch's t-test, two-sided)", "",
+                  "| env | method | against | method's return | other's return | method better | p |",
+                  "|---|---|---|---|---|---|---|", *rows, ""]
 
     cartpole = {k: v for k, v in groups.items() if k[0] == "cartpole"}
     if cartpole:

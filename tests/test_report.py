@@ -45,7 +45,7 @@ def test_report_tables_and_plots(sweep, tmp_path):
     ecode_finals = [r.summary["final_return_mean"] for r in runs if r.summary["scheduler"] == "ecode"]
     mean = sum(ecode_finals) / 2
     assert "## Final return (Table 2)" in text and f"{mean:.1f} ± " in text and "(n=2, 1,600); paper 464.1" in text
-    assert "| cartpole | HyperBand |" in text  # the t-test row
+    assert "| cartpole | ECoDe | HyperBand |" in text  # the t-test row
     assert "## CartPole pole length per budget (Table 3" in text
     assert "## Wall time per run (Table 4)" in text
     pngs = sorted(p.name for p in figures.glob("*.png"))
@@ -66,6 +66,21 @@ def test_welch_p_value_matches_the_textbook_case():
     # t = -2.191, Welch-Satterthwaite df = 6: two-sided p = 0.0710
     assert welch_p_value([1.0, 2.0, 3.0, 4.0], [3.0, 4.0, 5.0, 6.0]) == pytest.approx(0.0710, abs=1e-4)
     assert welch_p_value([1.0], [2.0, 3.0]) is None
+
+
+def test_report_tests_each_step_of_the_papers_order(tmp_path):
+    for scheduler, finals in (("ecode", [9.0, 10.0]), ("hyperband", [5.0, 6.0]), ("random_search", [1.0, 2.0])):
+        for seed, final in enumerate(finals):
+            run_dir = tmp_path / f"acrobot_{scheduler}_seed{seed}"
+            run_dir.mkdir()
+            (run_dir / "summary.json").write_text(json.dumps(
+                {"env": "acrobot", "scheduler": scheduler, "seed": seed, "budget_steps": 1000,
+                 "final_return_mean": final, "wall_time_s": 1.0, "best_design": {}}))
+    text = report(find_runs([tmp_path]))
+    p = welch_p_value([5.0, 6.0], [1.0, 2.0])
+    assert f"| acrobot | HyperBand | RandomSearch | 5.5 ± 0.5 | 1.5 ± 0.5 | yes | {p:.3g} |" in text
+    assert "| acrobot | ECoDe | RandomSearch | 9.5 ± 0.5 | 1.5 ± 0.5 | yes |" in text
+    assert "| acrobot | RandomSearch | HyperBand |" not in text
 
 
 def test_report_puts_the_paper_beside_our_numbers(sweep):

@@ -111,19 +111,24 @@ def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix[:-1]: value}
 
 
-def config_diff(saved: dict[str, Any], current: dict[str, Any]) -> tuple[list[str], list[str]]:
-    """``(differences, added)``: dotted keys whose values differ, as ``"key: saved -> current"`` lines,
-    and the keys only ``current`` has (settings added to ecode after ``saved`` was written), as ``"key=value"``.
+def config_diff(
+    saved: dict[str, Any], current: dict[str, Any], speed_keys: tuple[str, ...] = ()
+) -> tuple[list[str], list[str], list[str]]:
+    """``(differences, added, speed)``: dotted keys whose values differ, as ``"key: saved -> current"`` lines;
+    the keys only ``current`` has (settings added to ecode after ``saved`` was written), as ``"key=value"``;
+    and, apart from the differences, those of ``speed_keys`` (settings that change speed, never numbers) that differ.
 
     Examples:
         >>> config_diff({"seed": 0, "ppo": {"lr": 0.1}}, {"seed": 0, "ppo": {"lr": 0.2, "compile": False}})
-        (['ppo.lr: 0.1 -> 0.2'], ['ppo.compile=False'])
+        (['ppo.lr: 0.1 -> 0.2'], ['ppo.compile=False'], [])
+        >>> config_diff({"env": {"nthread": 2}}, {"env": {"nthread": 1}}, speed_keys=("env.nthread",))
+        ([], [], ['env.nthread: 2 -> 1'])
     """
     a, b = _flatten(saved), _flatten(current)
     missing = object()
-    differences = [
-        f"{key}: {a.get(key, '(absent)')} -> {b.get(key, '(absent)')}"
-        for key in sorted(set(a) | set(b), key=str)
-        if key in a and a.get(key) != b.get(key, missing)
-    ]
-    return differences, [f"{key}={b[key]}" for key in sorted(set(b) - set(a), key=str)]
+    differences, speed = [], []
+    for key in sorted(set(a) | set(b), key=str):
+        if key in a and a.get(key) != b.get(key, missing):
+            line = f"{key}: {a.get(key, '(absent)')} -> {b.get(key, '(absent)')}"
+            (speed if key in speed_keys else differences).append(line)
+    return differences, [f"{key}={b[key]}" for key in sorted(set(b) - set(a), key=str)], speed

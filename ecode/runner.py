@@ -169,11 +169,9 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     best_weights = None  # the policy as it was when the best trial so far ended
     if ckpt_path.exists():
         saved = load_checkpoint(ckpt_path)
-        diff, added = config_diff(saved["config"], config)
-        speed = [line for line in diff if line.split(":", 1)[0] in SPEED_KEYS]
+        diff, added, speed = config_diff(saved["config"], config, speed_keys=SPEED_KEYS)
         if speed:
             log.info("resuming %s with other speed settings (%s)", run_dir, "; ".join(speed))
-            diff = [line for line in diff if line not in speed]
         if added:  # a run started by an earlier ecode: its settings since added take their current values
             log.warning("%s was started before these settings existed; resuming with %s", run_dir, ", ".join(added))
         if diff:

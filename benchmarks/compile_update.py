@@ -29,17 +29,11 @@ from pathlib import Path
 
 import torch
 
-from benchmarks.throughput import ppo_config
+from benchmarks.throughput import minibatch_steps, ppo_config
 from ecode.envs import get_design_space, make_env
 from ecode.upn import PPOTrainer
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def minibatch_steps(trainer: PPOTrainer, result) -> int:
-    cfg = trainer.config
-    n = result.num_envs * (result.steps // (result.iterations * result.num_envs))
-    return result.iterations * cfg.epochs * -(-n // min(cfg.minibatch_size, n))
 
 
 def main() -> None:
@@ -65,7 +59,7 @@ def main() -> None:
                 wall = time.perf_counter() - tick
                 row = {"env": env, "mode": name, "trial": repeat, "wall_s": wall, "update_s": result.update_time_s,
                        "steps": result.steps, "steps_per_s": result.steps / wall,
-                       "update_ms_per_minibatch": 1e3 * result.update_time_s / minibatch_steps(trainer, result),
+                       "update_ms_per_minibatch": 1e3 * result.update_time_s / minibatch_steps(trainer.config, result),
                        "score": result.score}
                 rows.append(row)
                 print(json.dumps(row), flush=True)

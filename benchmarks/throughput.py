@@ -133,10 +133,15 @@ def ppo_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict) -> dic
     if cfg.compile is not False:  # "auto" compiles the shared UPN, which this trainer is
         trainer.train(design, steps)
     result = trainer.train(design, steps)
-    batch = result.num_envs * (result.steps // (result.iterations * result.num_envs))
-    minibatch_steps = result.iterations * cfg.epochs * -(-batch // min(cfg.minibatch_size, batch))
     return {"ppo": result.steps / result.wall_time_s, "ppo_update_share": result.update_time_s / result.wall_time_s,
-            "ppo_num_envs": result.num_envs, "update_ms": 1e3 * result.update_time_s / minibatch_steps}
+            "ppo_num_envs": result.num_envs,
+            "update_ms": 1e3 * result.update_time_s / minibatch_steps(trainer.config, result)}
+
+
+def minibatch_steps(cfg: PPOConfig, result) -> int:
+    """How many PPO minibatch steps a trial's updates took (``result``: its ``TrialResult``)."""
+    batch = result.num_envs * (result.steps // (result.iterations * result.num_envs))
+    return result.iterations * cfg.epochs * -(-batch // min(cfg.minibatch_size, batch))
 
 
 def plain_update_ms(env_name: str, cfg: PPOConfig, steps: int = 300) -> float:

@@ -169,7 +169,7 @@ def report(runs: list[Run]) -> str:
     lines.append("")
 
     # the paper's claim is the order ECoDe > HyperBand > RandomSearch: ECoDe against each baseline, and its two steps
-    pairs = [("ecode", other) for other in schedulers if other != "ecode" and "ecode" in schedulers]
+    pairs = [("ecode", other) for other in schedulers if other != "ecode"] if "ecode" in schedulers else []
     pairs += [("hyperband", "random_search")] if {"hyperband", "random_search"} <= set(schedulers) else []
     rows = []
     for env in envs:

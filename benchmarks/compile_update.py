@@ -43,6 +43,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "compile_update"))
     args = parser.parse_args()
+    if args.repeats < 2:  # the first compiled trial holds the compile: warm figures need a second
+        parser.error(f"--repeats {args.repeats} is invalid: at least 2 (the first compiled trial holds the compile)")
     torch.set_num_threads(1)
     rows = []
     for env in args.envs:

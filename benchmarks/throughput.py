@@ -224,6 +224,8 @@ def main() -> None:
                         help="the short measurements (all but the PPO trial and SB3) report the best of this many")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "throughput"))
     args = parser.parse_args()
+    if args.repeats < 1:
+        parser.error(f"--repeats {args.repeats} is invalid: at least 1")
 
     def best(measure, *a, **kw) -> float:  # this VM's speed drifts by up to 2x within minutes: best of n
         return max(measure(*a, **kw) for _ in range(args.repeats))

@@ -254,6 +254,7 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
                             best=f"{scheduler.best()[1]:.1f}")
             if interrupted:  # a Ctrl-C that library code swallowed: stop now, after the checkpoint
                 raise KeyboardInterrupt
+    trainer.close()  # ppo.overlap's collector process (the final evaluation runs here)
 
     best_trial, best_score = scheduler.best()
     best_design = space.as_dict(best_trial.design)

@@ -58,6 +58,7 @@ class PPOConfig:
     eval_episodes: int = 10
     collector: str = "auto"
     compile: bool | str = False
+    overlap: bool = False
 
     def __post_init__(self):
         for name in ("num_envs", "frames_per_batch", "epochs", "minibatch_size",
@@ -77,6 +78,11 @@ class PPOConfig:
             raise ValueError(f"ppo.reward_scale={self.reward_scale!r} is invalid: must be > 0")
         if not self.lr > 0:
             raise ValueError(f"ppo.lr={self.lr!r} is invalid: must be > 0")
+        if not isinstance(self.overlap, bool):
+            raise ValueError(f"ppo.overlap={self.overlap!r} is invalid: choose from true, false")
+        if self.overlap and self.collector == "torchrl":
+            raise ValueError("ppo.overlap=true collects with ecode's FastCollector in a second process: "
+                             "it needs ppo.collector=fast or auto, got torchrl")
         if not isinstance(self.compile, bool) and self.compile != "auto":
             raise ValueError(f"ppo.compile={self.compile!r} is invalid: choose from true, false, auto")
         self.hidden_sizes = [int(h) for h in self.hidden_sizes]

@@ -13,7 +13,8 @@ from __future__ import annotations
 import copy
 import math
 import time
-from collections.abc import Callable, Hashable, Sequence
+import functools
+from collections.abc import Callable, Hashable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 
 import torch
@@ -30,6 +31,7 @@ from ecode.upn.collector import FastCollector, fast_collectable
 from ecode.upn.config import POLICY_MODES, PPOConfig
 from ecode.upn.networks import make_upn
 from ecode.upn.normalization import RunningNorm
+from ecode.upn.overlap import CollectorProcess
 
 SHARED_KEY = "shared"
 
@@ -171,6 +173,7 @@ class PPOTrainer:
         self.on_iteration: Callable[[dict[str, float]], None] | None = None
         self._policies: dict[Hashable, _Policy] = {}
         self._start_states = None  # design_values' last (start design, states) and their reset
+        self._worker: CollectorProcess | None = None  # ppo.overlap's collector process
         probe = env_fn(num_envs=1)
         self._specs = (probe.observation_spec.clone(), probe.full_action_spec["action"].clone())
         self.max_episode_steps = int(probe.base_env.max_episode_steps)
@@ -199,12 +202,28 @@ class PPOTrainer:
             self._policies[key] = _Policy(actor, critic, self.config, compile=compile)
         return self._policies[key]
 
+    def _env_kwargs(self, design, num_envs: int) -> dict:
+        """``env_fn``'s arguments for a new trial's env (each trial's envs get their own seed)."""
+        self.trials_run += 1
+        return {"design": design, "num_envs": num_envs, "seed": self.seed * 1_000_003 + self.trials_run}
+
     def _make_env(self, design, num_envs: int, transforms: bool = True) -> TransformedEnv:
         """A new env for a trial; ``transforms`` adds the return sum and reward scaling
         (the fast collector does both itself)."""
-        self.trials_run += 1
-        env = self.env_fn(design=design, num_envs=num_envs, seed=self.seed * 1_000_003 + self.trials_run)
+        env = self.env_fn(**self._env_kwargs(design, num_envs))
         return self._add_transforms(env) if transforms else env
+
+    def _collector_process(self) -> CollectorProcess:
+        """The ``ppo.overlap`` worker, started on first use and kept for the trainer's life."""
+        if self._worker is None:
+            self._worker = CollectorProcess()
+        return self._worker
+
+    def close(self) -> None:
+        """Stops the ``ppo.overlap`` collector process, if one was started."""
+        if self._worker is not None:
+            self._worker.close()
+            self._worker = None
 
     def _add_transforms(self, env: TransformedEnv) -> TransformedEnv:
         env.append_transform(RewardSum())  # episode returns of the env's own reward, for scores
@@ -279,13 +298,21 @@ class PPOTrainer:
         iterations, num_envs, rollout_length = self.plan(int(steps))
         policy = self.policy(designs[0], keys[0])
         returns: list[list[float]] = [[] for _ in designs]
+        env_design = torch.tensor(designs).repeat_interleave(num_envs, dim=0)
+        worker = env = None
         try:
-            env = self._make_env(torch.tensor(designs).repeat_interleave(num_envs, dim=0), k * num_envs,
-                                 transforms=False)
+            if cfg.overlap:  # the env lives in the collector process
+                worker = self._collector_process()
+                worker.open(self.env_fn, self._env_kwargs(env_design, k * num_envs), policy.actor,
+                            rollout_length=rollout_length, iterations=iterations, reward_scale=cfg.reward_scale)
+            else:
+                env = self._make_env(env_design, k * num_envs, transforms=False)
         except DesignFailure as failure:
             return self._recover(failure, designs, keys, steps, 0, num_envs, returns, start)
-        fast = cfg.collector == "fast" or (cfg.collector == "auto" and fast_collectable(env))
-        if fast:
+        fast = worker is None and (cfg.collector == "fast" or (cfg.collector == "auto" and fast_collectable(env)))
+        if worker is not None:
+            batches = self._overlapped(worker, policy, iterations)
+        elif fast:
             collector = FastCollector(env, policy.actor, rollout_length=rollout_length, iterations=iterations,
                                       reward_scale=cfg.reward_scale)
         else:
@@ -300,12 +327,14 @@ class PPOTrainer:
                 trust_policy=True,
                 track_traj_ids=False,  # unused here, and ~20% of the collector's per-step cost
             )
+        if worker is None:
+            batches = ((data, functools.partial(self._update, policy, data)) for data in collector)
         losses: dict[str, float] = {}
         update_time = 0.0
         done_iterations = 0
         failure = None
         try:
-            for data in collector:
+            for data, update in batches:
                 groups = data.view(k, num_envs, rollout_length)
                 finished = []
                 for j in range(k):
@@ -313,7 +342,7 @@ class PPOTrainer:
                     returns[j].extend(finished_j)
                     finished.extend(finished_j)
                 tick = time.perf_counter()
-                losses = self._update(policy, data)
+                losses = update()
                 policy.observe(data)
                 update_time += time.perf_counter() - tick
                 done_iterations += 1
@@ -325,9 +354,12 @@ class PPOTrainer:
         except DesignFailure as err:
             failure = err
         finally:
-            if not fast:
-                collector.shutdown()
-            env.close()
+            if worker is not None:
+                worker.close_trial()  # after any collection still running
+            else:
+                if not fast:
+                    collector.shutdown()
+                env.close()
         if failure is not None:
             # The batch being collected is lost; count it in full against each trial.
             consumed = (done_iterations + 1) * num_envs * rollout_length
@@ -403,17 +435,41 @@ class PPOTrainer:
             ))
         return results
 
-    def _update(self, policy: _Policy, data: TensorDictBase) -> dict[str, float]:
+    def _overlapped(self, worker: CollectorProcess, policy: _Policy,
+                    iterations: int) -> Iterator[tuple[TensorDictBase, Callable[[], dict[str, float]]]]:
+        """Yields each batch from ``worker`` with the call that runs its PPO update (``ppo.overlap``).
+
+        Batch ``j+1`` is asked for before update ``j`` runs, with the weights
+        from before it (those that collected batch ``j``'s successor in
+        sequential PPO are one update newer) and with torch's generator state
+        after update ``j``'s shuffles; both processes go on from that state, and
+        this one continues from where the collection left it. So the numbers
+        depend on the seed alone, not on which process finishes first.
+        """
+        worker.submit(policy.actor.state_dict(), torch.get_rng_state())
+        for j in range(iterations):
+            data, rng = worker.result()
+            torch.set_rng_state(rng)
+            shuffles = [torch.randperm(data.numel()) for _ in range(self.config.epochs)]
+            if j + 1 < iterations:
+                worker.submit(policy.actor.state_dict(), torch.get_rng_state())
+            yield data, functools.partial(self._update, policy, data, shuffles)
+
+    def _update(self, policy: _Policy, data: TensorDictBase,
+                shuffles: Sequence[torch.Tensor] | None = None) -> dict[str, float]:
+        """GAE, then PPO epochs over ``data``, one shuffle per epoch (``ppo.epochs`` drawn when ``None``)."""
         cfg = self.config
         with torch.no_grad():
             policy.advantage(data)
+        if shuffles is None:
+            shuffles = [torch.randperm(data.numel()) for _ in range(cfg.epochs)]
         # Only the loss's keys, shuffled once per epoch and cut into contiguous
         # minibatches: one gather per epoch instead of one per minibatch.
         flat = data.reshape(-1).select(*policy.loss_keys)
         n = flat.numel()
         minibatch = min(cfg.minibatch_size, n)
-        for _ in range(cfg.epochs):
-            shuffled = flat[torch.randperm(n)]
+        for shuffle in shuffles:
+            shuffled = flat[shuffle]
             for lo in range(0, n, minibatch):
                 losses = policy.step(shuffled[lo:lo + minibatch])
         return {k: float(v) for k, v in losses.items()}

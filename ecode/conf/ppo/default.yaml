@@ -17,3 +17,4 @@ score_episodes: 10
 eval_episodes: 10
 compile: false            # true | auto (shared UPN only): torch.compile the minibatch step; no gain on classic control
 collector: auto           # auto: fast where the env allows, else torchrl | fast (ecode.upn.collector.FastCollector) | torchrl (torchrl.collectors.Collector)
+overlap: false            # true: collect the next batch in a second process while this one updates (one update stale); needs a picklable env factory

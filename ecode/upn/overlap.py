@@ -1,0 +1,143 @@
+"""Collection in a second process, overlapped with the PPO update (``ppo.overlap``).
+
+Sequential PPO leaves a core idle: on this 2-core machine a Hopper batch takes
+as long to collect (one core of physics) as to learn from (one torch thread),
+and each waits for the other. :class:`CollectorProcess` keeps a trial's env and
+a copy of the actor in a worker process, so that batch ``j+1`` is collected
+there while batch ``j``'s update runs here; batch ``j+1`` is collected with the
+weights from before update ``j`` (one update stale), and PPO's ratio against
+its logged log-probs corrects for that.
+
+Why a process and not a thread, nor TorchRL's collectors: a collection thread
+beside the update doubles the update's cost (every small torch op hands the GIL
+over; Hopper 2.0 -> 4.4 ms per minibatch step, measured), and TorchRL's
+``MultiaSyncCollector`` runs its collector ahead of the weights at its own
+pace, with its per-step cost, and no fixed answer to which weights collected
+which batch. Here each batch is asked for with the weights and the torch
+generator state it is to be collected with, so a run's numbers do not depend
+on the timing of the two processes.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import socket
+import subprocess
+import sys
+import weakref
+from collections.abc import Callable
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+import torch
+
+__all__ = ["CollectorProcess"]
+
+
+class CollectorProcess:
+    """A worker process that collects one trial's batches with :class:`~ecode.upn.FastCollector`.
+
+    :meth:`open` builds the trial's env there (``env_fn(**env_kwargs)``, so
+    ``env_fn`` must pickle, as a ``functools.partial`` of ``make_env`` does);
+    :meth:`submit` starts the next batch with the given weights and torch
+    generator state, :meth:`result` waits for it and returns
+    ``(batch, generator state after it)``. Everything crosses by pickle (copies,
+    never memory shared with the live weights). The process stops with
+    :meth:`close`, when this object is collected, or when this process exits.
+
+    Examples:
+        >>> import functools
+        >>> from ecode.envs import make_env
+        >>> from ecode.upn import make_upn
+        >>> env_fn = functools.partial(make_env, "cartpole")
+        >>> probe = env_fn(num_envs=1)
+        >>> actor, _ = make_upn(probe.observation_spec, probe.action_spec)
+        >>> worker = CollectorProcess()
+        >>> worker.open(env_fn, {"num_envs": 4, "seed": 0}, actor, rollout_length=8, iterations=1)
+        >>> worker.submit(actor.state_dict(), torch.get_rng_state())
+        >>> batch, rng = worker.result()
+        >>> batch.shape
+        torch.Size([4, 8])
+        >>> worker.close()
+    """
+
+    def __init__(self):
+        # A fresh interpreter (not multiprocessing's fork, which would copy this process's torch and
+        # compile state, nor its spawn, which re-runs a script's unguarded __main__), on a socket pair.
+        parent, child = socket.socketpair()
+        root = str(Path(__file__).resolve().parents[2])  # so that the worker imports this ecode
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
+        self._process = subprocess.Popen([sys.executable, "-m", "ecode.upn._collector_worker", str(child.fileno())],
+                                         pass_fds=(child.fileno(),), env=env)
+        child.close()
+        self._conn = Connection(parent.detach())
+        self._pending = False
+        self._finalizer = weakref.finalize(self, _stop, self._conn, self._process)
+
+    def _send(self, kind: str, args: Any = None) -> None:
+        if self._pending:
+            raise RuntimeError("CollectorProcess: a request is still pending; call result() first")
+        self._conn.send_bytes(pickle.dumps((kind, args)))
+        self._pending = True
+
+    def result(self) -> Any:
+        """The pending request's value; raises what the worker raised."""
+        if not self._pending:
+            raise RuntimeError("CollectorProcess: no request is pending")
+        try:
+            status, value = pickle.loads(self._conn.recv_bytes())
+        except EOFError:
+            raise RuntimeError(f"the collector process died (exit code {self._process.poll()})") from None
+        finally:
+            self._pending = False
+        if status == "error":
+            raise value
+        return value
+
+    def open(self, env_fn: Callable, env_kwargs: dict, actor: torch.nn.Module, *, rollout_length: int,
+             iterations: int, reward_scale: float = 1.0) -> None:
+        """Builds a trial's env and collector in the worker (and closes the last one's)."""
+        try:
+            pickle.dumps(env_fn)
+        except (pickle.PicklingError, AttributeError, TypeError) as err:
+            raise ValueError(f"ppo.overlap=true builds each trial's env in a collector process, so the env "
+                             f"factory must pickle (a functools.partial of a module-level function does): "
+                             f"{env_fn!r} does not ({err})") from None
+        self._send("open", (env_fn, env_kwargs, actor,
+                            {"rollout_length": rollout_length, "iterations": iterations, "reward_scale": reward_scale}))
+        self.result()
+
+    def submit(self, weights: dict, rng: torch.Tensor) -> None:
+        """Starts collecting the next batch with the actor's ``weights``, from torch generator state ``rng``."""
+        self._send("collect", (weights, rng))
+
+    def settle(self) -> None:
+        """Waits out a pending request, dropping its result or error (after the trial was cut short)."""
+        if self._pending:
+            try:
+                self.result()
+            except Exception:
+                pass
+
+    def close_trial(self) -> None:
+        """Closes the trial's env in the worker."""
+        self.settle()
+        self._send("close")
+        self.result()
+
+    def close(self) -> None:
+        """Stops the worker process."""
+        self._finalizer()
+
+
+def _stop(conn, process) -> None:
+    try:
+        conn.send_bytes(pickle.dumps(("stop", None)))
+    except (OSError, ValueError):
+        pass
+    try:
+        process.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        process.kill()
+    conn.close()

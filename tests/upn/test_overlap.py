@@ -1,0 +1,137 @@
+"""ppo.overlap: collection in a second process, one update behind the learner."""
+import copy
+import functools
+import math
+
+import pytest
+import torch
+
+from ecode.envs import make_env
+from ecode.envs.failure import DesignFailure
+from ecode.upn import PPOConfig, PPOTrainer
+from ecode.upn.overlap import CollectorProcess
+
+TINY = dict(num_envs=4, frames_per_batch=128, min_steps_per_env=64, minibatch_size=64, epochs=2)
+CARTPOLE = functools.partial(make_env, "cartpole")
+
+
+def overlapped(env_fn=CARTPOLE, mode="shared", **overrides):
+    return PPOTrainer(env_fn, PPOConfig(**{**TINY, "overlap": True, **overrides}), policy_mode=mode, seed=0)
+
+
+def exploding_cartpole(design=None, **kwargs):
+    """CartPole whose sub-envs with a pole longer than 2.5 'explode' from their 3rd step on (built in the worker)."""
+    env = make_env("cartpole", design=design, **kwargs)
+    base, step, calls = env.base_env, env.base_env._step, [0]
+
+    def exploding(tensordict):
+        calls[0] += 1
+        poles = base.design[:, 0]
+        bad = (poles > 2.5).nonzero().flatten()
+        if calls[0] >= 3 and len(bad):
+            raise DesignFailure("cartpole", (float(poles[bad[0]]),), "forced explosion", sub_env=int(bad[0]))
+        return step(tensordict)
+
+    base._step = exploding
+    return env
+
+
+def uncompilable_long_poles(design=None, **kwargs):
+    rows = torch.as_tensor(design if design is not None else [0.5]).reshape(-1, 1)[:, 0]
+    if float(rows.max()) > 2.5:
+        bad = int((rows > 2.5).nonzero()[0])
+        raise DesignFailure("cartpole", (float(rows[bad]),), "the model does not compile", sub_env=bad)
+    return make_env("cartpole", design=design, **kwargs)
+
+
+def test_each_batch_is_collected_by_the_weights_from_before_the_last_update(monkeypatch):
+    seen = []  # (the actor's weights as the update starts, the batch)
+    update = PPOTrainer._update
+
+    def recording(self, policy, data, shuffles=None):
+        seen.append((copy.deepcopy(policy.actor.state_dict()), data.clone()))
+        return update(self, policy, data, shuffles)
+
+    monkeypatch.setattr(PPOTrainer, "_update", recording)
+    t = overlapped()
+    t.train((0.5,), steps=512)
+    t.close()
+    assert len(seen) == 4
+    actor = copy.deepcopy(t.policy((0.5,)).actor)
+
+    def log_prob(weights, data):
+        actor.load_state_dict(weights)
+        with torch.no_grad():
+            return actor.get_dist(data).log_prob(data["action"])
+
+    for j, (own, data) in enumerate(seen):
+        collector = seen[max(j - 1, 0)][0]  # batch 0 and 1: the trial's first weights; then one update behind
+        torch.testing.assert_close(log_prob(collector, data), data["action_log_prob"])
+        if j >= 1:  # sequential PPO would have collected it with these
+            assert not torch.allclose(log_prob(own, data), data["action_log_prob"])
+
+
+def test_overlapped_runs_repeat_exactly_and_differ_from_sequential_ones():
+    results = []
+    for overlap in (True, True, False):
+        t = PPOTrainer(CARTPOLE, PPOConfig(**TINY, overlap=overlap), seed=0)
+        torch.manual_seed(0)
+        scores = [t.train((0.5,), steps=512).score, t.train((1.5,), steps=384).score]
+        results.append((scores, t.weights()["actor"]))
+        t.close()
+    (first, w1), (again, w2), (sequential, w3) = results
+    assert first == again
+    assert all(torch.equal(w1[k], w2[k]) for k in w1)
+    assert not all(torch.equal(w1[k], w3[k]) for k in w1)
+
+
+def test_per_design_policies_overlap_too():
+    t = overlapped(mode="per_design")
+    a, b = t.train((0.5,), steps=512), t.train((1.5,), steps=512)
+    t.close()
+    assert a.steps == b.steps == 512 and math.isfinite(a.score) and math.isfinite(b.score)
+    assert len(t._policies) == 2
+
+
+def test_an_exploding_design_in_the_collector_process_is_a_scored_failure():
+    t = overlapped(exploding_cartpole)
+    lone = t.train((2.9,), steps=1000)
+    assert lone.failed and lone.score == -math.inf and "forced explosion" in lone.error
+    results = t.train_many([(0.5,), (2.9,), (1.4,)], steps=1000)
+    t.close()
+    assert [r.failed for r in results] == [False, True, False]
+    assert all(math.isfinite(r.score) and 950 <= r.steps <= 1000 for r in (results[0], results[2]))
+
+
+def test_a_design_the_collector_process_cannot_build_is_a_scored_failure():
+    t = overlapped(uncompilable_long_poles)
+    results = t.train_many([(0.5,), (2.9,)], steps=600)
+    t.close()
+    assert [r.failed for r in results] == [False, True]
+    assert results[1].steps == 0 and "does not compile" in results[1].error
+    assert math.isfinite(results[0].score)
+
+
+def test_an_env_factory_that_does_not_pickle_is_a_clear_error():
+    t = overlapped(lambda **kwargs: make_env("cartpole", **kwargs))
+    with pytest.raises(ValueError, match="ppo.overlap=true .* must pickle"):
+        t.train((0.5,), steps=256)
+    t.close()
+
+
+@pytest.mark.parametrize(("overrides", "match"), [
+    ({"overlap": "yes"}, "ppo.overlap='yes' is invalid"),
+    ({"overlap": True, "collector": "torchrl"}, "ppo.overlap=true .* got torchrl"),
+])
+def test_bad_overlap_settings_are_rejected(overrides, match):
+    with pytest.raises(ValueError, match=match):
+        PPOConfig(**overrides)
+
+
+def test_close_stops_the_collector_process():
+    worker = CollectorProcess()
+    process = worker._process
+    worker.close()
+    assert process.poll() is not None
+    with pytest.raises(RuntimeError, match="no request is pending"):
+        worker.result()

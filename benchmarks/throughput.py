@@ -14,6 +14,8 @@ For each env, in one run on this machine, it measures (env steps per second):
   (``ppo.num_envs`` envs); ``torchrl_collect``: TorchRL's ``Collector`` on the same env and actor;
 * ``ppo``: ecode's end-to-end PPO (``PPOTrainer.train``: collection and updates) with the env's
   ``conf/ppo/<env>.yaml`` settings (compiled: the trial's second run; the first holds the compile);
+  ``ppo_overlap``: the same with ``ppo.overlap=true`` (collection in a second process, its physics on
+  one thread, while the update runs here: see ``ecode/upn/overlap.py``);
   ``update_ms``: its update's ms per minibatch step; ``plain_update_ms``: the same step in plain
   PyTorch (no TorchRL, no TensorDict), a floor; ``update_ceiling``: the env steps/s that the
   update's cost alone allows;
@@ -25,6 +27,7 @@ Writes ``<out>.json`` and ``<out>.md`` with the ratios ecode/SB3 and ecode/physi
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import json
 import multiprocessing as mp
@@ -130,9 +133,10 @@ def ppo_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict) -> dic
     first, of the same shapes, holds the one-off compile (and any recompile for a shape)."""
     trainer = PPOTrainer(functools.partial(make_env, env_name, **env_kwargs), cfg, seed=0)
     design = get_design_space(env_name).default
-    if cfg.compile is not False:  # "auto" compiles the shared UPN, which this trainer is
+    if cfg.compile is not False or cfg.overlap:  # "auto" compiles the shared UPN; overlap starts a process
         trainer.train(design, steps)
     result = trainer.train(design, steps)
+    trainer.close()
     return {"ppo": result.steps / result.wall_time_s, "ppo_update_share": result.update_time_s / result.wall_time_s,
             "ppo_num_envs": result.num_envs,
             "update_ms": 1e3 * result.update_time_s / minibatch_steps(trainer.config, result)}
@@ -252,12 +256,17 @@ def main() -> None:
         row["torchrl_collect"] = best(collect_rate, env, cfg, collect_steps, env_kwargs, fast=False)
         ppo_steps = args.ppo_steps * (3 if not mujoco_env else 1)
         row.update(ppo_rate(env, cfg, ppo_steps, env_kwargs))
+        overlap_kwargs = {**env_kwargs, "nthread": 1} if "nthread" in env_kwargs else env_kwargs
+        overlapped = ppo_rate(env, dataclasses.replace(cfg, overlap=True), ppo_steps, overlap_kwargs)
+        row["ppo_overlap"], row["ppo_overlap_update_share"] = overlapped["ppo"], overlapped["ppo_update_share"]
         row["plain_update_ms"] = min(plain_update_ms(env, cfg) for _ in range(args.repeats))
         row["update_ceiling"] = update_ceiling(cfg, row["update_ms"])
         row["compile"] = cfg.compile
         row["sb3_ppo"] = sb3_rate(gym_id, args.steps)
         row["ppo_vs_sb3"] = row["ppo"] / row["sb3_ppo"] if row["sb3_ppo"] else None
         row["ppo_vs_physics_2cores"] = row["ppo"] / row["physics_2cores"] if mujoco_env else None
+        row["overlap_vs_sb3"] = row["ppo_overlap"] / row["sb3_ppo"] if row["sb3_ppo"] else None
+        row["overlap_vs_physics_2cores"] = row["ppo_overlap"] / row["physics_2cores"] if mujoco_env else None
         rows.append(row)
         print(json.dumps(row), flush=True)
 
@@ -275,13 +284,19 @@ def main() -> None:
 
     lines = ["# Throughput (env steps per second)", "", f"Machine: {machine}.", "", f"Produced by `{command}`.", "",
              "| env | backend | physics 1 core | physics 2 cores | gymnasium step | ecode collect | TorchRL Collector | "
-             "ecode PPO (sub-envs, time in updates) | SB3 PPO | ecode PPO / SB3 | ecode PPO / physics 2 cores |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "ecode PPO (sub-envs, time in updates) | ecode PPO, `ppo.overlap=true` (time in updates) | SB3 PPO | "
+             "ecode PPO / SB3 (overlap) | ecode PPO / physics 2 cores (overlap) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['env']} | {r['backend']} | {fmt(r.get('physics_1core'))} | {fmt(r.get('physics_2cores'))} | "
                      f"{fmt(r['gymnasium'])} | {fmt(r['collect'])} | {fmt(r['torchrl_collect'])} | "
                      f"{fmt(r['ppo'])} ({r['ppo_num_envs']}, {r['ppo_update_share']:.0%}) | "
-                     f"{fmt(r['sb3_ppo'], 'not installed')} | {fmt(r['ppo_vs_sb3'])} | {fmt(r['ppo_vs_physics_2cores'])} |")
+                     f"{fmt(r['ppo_overlap'])} ({r['ppo_overlap_update_share']:.0%}) | "
+                     f"{fmt(r['sb3_ppo'], 'not installed')} | {fmt(r['ppo_vs_sb3'])} ({fmt(r['overlap_vs_sb3'])}) | "
+                     f"{fmt(r['ppo_vs_physics_2cores'])} ({fmt(r['overlap_vs_physics_2cores'])}) |")
+    lines += ["", "With `ppo.overlap=true` the next batch is collected in a second process (physics on one thread) "
+              "while this one updates, so a batch costs about the larger of collection and update, not their sum; "
+              "its time in updates is the share of the trial's wall time that the update ran."]
     lines += ["", "Where the time goes: the PPO update's cost per minibatch step, ecode's (TorchRL's `ClipPPOLoss` "
               "and modules, `ppo.compile` as configured) against the same step in plain PyTorch, and the env steps/s "
               "that update cost alone allows (collection free).", "",

@@ -457,19 +457,19 @@ class PPOTrainer:
 
     def _update(self, policy: _Policy, data: TensorDictBase,
                 shuffles: Sequence[torch.Tensor] | None = None) -> dict[str, float]:
-        """GAE, then PPO epochs over ``data``, one shuffle per epoch (``ppo.epochs`` drawn when ``None``)."""
+        """GAE, then ``ppo.epochs`` PPO epochs over ``data``, each on one shuffle: ``shuffles[epoch]``, or
+        drawn as the epoch starts (after the last epoch's steps: the first compiled step draws from the
+        generator too, and this order keeps the numbers of runs made before ``ppo.overlap`` existed)."""
         cfg = self.config
         with torch.no_grad():
             policy.advantage(data)
-        if shuffles is None:
-            shuffles = [torch.randperm(data.numel()) for _ in range(cfg.epochs)]
         # Only the loss's keys, shuffled once per epoch and cut into contiguous
         # minibatches: one gather per epoch instead of one per minibatch.
         flat = data.reshape(-1).select(*policy.loss_keys)
         n = flat.numel()
         minibatch = min(cfg.minibatch_size, n)
-        for shuffle in shuffles:
-            shuffled = flat[shuffle]
+        for epoch in range(cfg.epochs):
+            shuffled = flat[shuffles[epoch] if shuffles is not None else torch.randperm(n)]
             for lo in range(0, n, minibatch):
                 losses = policy.step(shuffled[lo:lo + minibatch])
         return {k: float(v) for k, v in losses.items()}

@@ -224,3 +224,15 @@ def test_compiled_minibatch_steps_learn_what_eager_ones_do():
     # "auto" compiles the shared UPN's step only (a per-design policy would compile anew for each design)
     assert not inspect.ismethod(trainer(compile="auto").policy().step)
     assert inspect.ismethod(trainer("per_design", compile="auto").policy((1.0,)).step)
+
+
+def test_each_epoch_draws_its_shuffle_after_the_last_epochs_steps(monkeypatch):
+    # The order runs made before ppo.overlap depend on: the first compiled step draws from the generator too.
+    t = trainer(epochs=3)
+    policy = t.policy((0.5,))
+    events = []
+    step, randperm = policy.step, torch.randperm
+    policy.step = lambda minibatch: events.append("step") or step(minibatch)
+    monkeypatch.setattr(torch, "randperm", lambda *a, **k: events.append("shuffle") or randperm(*a, **k))
+    t.train((0.5,), steps=128)
+    assert events == ["shuffle", "step", "step"] * 3  # 128 frames in 64-frame minibatches, 3 epochs

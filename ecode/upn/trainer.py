@@ -11,9 +11,9 @@ episodes).
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import time
-import functools
 from collections.abc import Callable, Hashable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 

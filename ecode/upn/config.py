@@ -34,9 +34,10 @@ class PPOConfig:
 
     ``overlap=True`` collects each next batch in a second process while this
     one runs the update (:class:`~ecode.upn.overlap.CollectorProcess`), one
-    update behind the learner: on 2 cores Hopper PPO runs about 1.6x faster,
-    with no difference in return that 3 seeds can show
-    (``benchmarks/results/hopper_overlap.md``). Needs the fast collector.
+    update behind the learner: on 2 cores Hopper PPO runs about 1.4x faster,
+    but its final returns were lower on 5 of 5 Hopper ECoDe seeds (not
+    significantly; ``benchmarks/results/hopper_overlap.md``). Needs the fast
+    collector.
 
     Examples:
         >>> cfg = PPOConfig(num_envs=8, frames_per_batch=256)

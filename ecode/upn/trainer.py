@@ -309,26 +309,26 @@ class PPOTrainer:
                 env = self._make_env(env_design, k * num_envs, transforms=False)
         except DesignFailure as failure:
             return self._recover(failure, designs, keys, steps, 0, num_envs, returns, start)
-        fast = worker is None and (cfg.collector == "fast" or (cfg.collector == "auto" and fast_collectable(env)))
+        collector = None  # TorchRL's, which needs a shutdown
         if worker is not None:
             batches = self._overlapped(worker, policy, iterations)
-        elif fast:
-            collector = FastCollector(env, policy.actor, rollout_length=rollout_length, iterations=iterations,
-                                      reward_scale=cfg.reward_scale)
         else:
-            self._add_transforms(env)
-            frames_per_batch = k * num_envs * rollout_length
-            collector = Collector(
-                env,
-                policy.actor,
-                frames_per_batch=frames_per_batch,
-                total_frames=iterations * frames_per_batch,
-                auto_register_policy_transforms=False,
-                trust_policy=True,
-                track_traj_ids=False,  # unused here, and ~20% of the collector's per-step cost
-            )
-        if worker is None:
-            batches = ((data, functools.partial(self._update, policy, data)) for data in collector)
+            if cfg.collector == "fast" or (cfg.collector == "auto" and fast_collectable(env)):
+                source = FastCollector(env, policy.actor, rollout_length=rollout_length, iterations=iterations,
+                                       reward_scale=cfg.reward_scale)
+            else:
+                self._add_transforms(env)
+                frames_per_batch = k * num_envs * rollout_length
+                source = collector = Collector(
+                    env,
+                    policy.actor,
+                    frames_per_batch=frames_per_batch,
+                    total_frames=iterations * frames_per_batch,
+                    auto_register_policy_transforms=False,
+                    trust_policy=True,
+                    track_traj_ids=False,  # unused here, and ~20% of the collector's per-step cost
+                )
+            batches = ((data, functools.partial(self._update, policy, data)) for data in source)
         losses: dict[str, float] = {}
         update_time = 0.0
         done_iterations = 0
@@ -357,7 +357,7 @@ class PPOTrainer:
             if worker is not None:
                 worker.close_trial()  # after any collection still running
             else:
-                if not fast:
+                if collector is not None:
                     collector.shutdown()
                 env.close()
         if failure is not None:

@@ -78,7 +78,8 @@ class CollectorProcess:
     def _send(self, kind: str, args: Any = None) -> None:
         if self._pending:
             raise RuntimeError("CollectorProcess: a request is still pending; call result() first")
-        self._conn.send_bytes(pickle.dumps((kind, args)))
+        request = pickle.dumps((kind, args))  # before anything is sent: a request that does not pickle sends nothing
+        self._conn.send_bytes(request)
         self._pending = True
 
     def result(self) -> Any:
@@ -99,13 +100,12 @@ class CollectorProcess:
              iterations: int, reward_scale: float = 1.0) -> None:
         """Builds a trial's env and collector in the worker (and closes the last one's)."""
         try:
-            pickle.dumps(env_fn)
-        except (pickle.PicklingError, AttributeError, TypeError) as err:
+            self._send("open", (env_fn, env_kwargs, actor, {"rollout_length": rollout_length,
+                                                            "iterations": iterations, "reward_scale": reward_scale}))
+        except (pickle.PicklingError, AttributeError, TypeError) as err:  # the env factory (ours pickle)
             raise ValueError(f"ppo.overlap=true builds each trial's env in a collector process, so the env "
                              f"factory must pickle (a functools.partial of a module-level function does): "
                              f"{env_fn!r} does not ({err})") from None
-        self._send("open", (env_fn, env_kwargs, actor,
-                            {"rollout_length": rollout_length, "iterations": iterations, "reward_scale": reward_scale}))
         self.result()
 
     def submit(self, weights: dict, rng: torch.Tensor) -> None:

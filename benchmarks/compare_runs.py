@@ -13,9 +13,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
-from ecode.report import Run, find_runs, mean_se, welch_p_value
+from ecode.report import Run, find_runs, mean_se, welch_p_value, write_markdown
 
 
 def select(runs: list[Run], env: str | None, scheduler: str | None) -> dict[int, Run]:
@@ -77,13 +76,8 @@ def main(argv: list[str] | None = None) -> None:
     except ValueError as error:
         print(f"compare_runs: error: {error}", file=sys.stderr)
         sys.exit(2)
-    command = "python benchmarks/compare_runs.py " + " ".join(
-        f'"{x}"' if " " in x else x for x in (argv if argv is not None else sys.argv[1:]))
-    text = text.replace("\n\n", f"\n\nProduced by `{command}`.\n\n", 1)
-    if args.out:
-        Path(args.out).write_text(text)
-    else:
-        print(text)
+    write_markdown(text, "python benchmarks/compare_runs.py " + " ".join(
+        f'"{x}"' if " " in x else x for x in (argv if argv is not None else sys.argv[1:])), args.out)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["PAPER_FINAL_RETURN", "Run", "find_runs", "main", "report", "welch_p_value"]
+__all__ = ["PAPER_FINAL_RETURN", "Run", "find_runs", "main", "report", "welch_p_value", "write_markdown"]
 
 SCHEDULERS = ("random_search", "hyperband", "transform2act", "nlimb", "coadaptation", "ecode")
 LABELS = {"random_search": "RandomSearch", "hyperband": "HyperBand", "transform2act": "Transform2Act-style",
@@ -232,13 +232,18 @@ def main(argv: Sequence[str] | None = None) -> None:
             base = Path(args.out).resolve().parent if args.out else Path.cwd()
             text += "\n## Figures\n\n" + "\n".join(
                 f"![{p.stem}]({os.path.relpath(p.resolve(), base)})" for p in figures) + "\n"
-        command = " ".join(["python -m ecode.report", *(argv if argv is not None else sys.argv[1:])])
-        text = text.replace("\n\n", f"\n\nProduced by `{command}`.\n\n", 1)
     except ValueError as error:
         print(f"ecode.report: error: {error}", file=sys.stderr)
         sys.exit(2)
-    if args.out:
-        Path(args.out).write_text(text)
+    write_markdown(text, " ".join(["python -m ecode.report", *(argv if argv is not None else sys.argv[1:])]),
+                   args.out)
+
+
+def write_markdown(text: str, command: str, out: str | None) -> None:
+    """Writes a report to ``out`` (prints it if None), with ``Produced by `command`.`` after its title."""
+    text = text.replace("\n\n", f"\n\nProduced by `{command}`.\n\n", 1)
+    if out:
+        Path(out).write_text(text)
     else:
         print(text)
 

@@ -8,9 +8,10 @@ there while batch ``j``'s update runs here; batch ``j+1`` is collected with the
 weights from before update ``j`` (one update stale), and PPO's ratio against
 its logged log-probs corrects for that.
 
-Why a process and not a thread, nor TorchRL's collectors: a collection thread
-beside the update doubles the update's cost (every small torch op hands the GIL
-over; Hopper 2.0 -> 4.4 ms per minibatch step, measured), and TorchRL's
+Why a process and not a thread, nor TorchRL's collectors: in a prototype (not
+kept, so not a committed measurement) a collection thread beside the update
+about doubled the update's cost on Hopper, as every small torch op hands the GIL
+over, and made PPO slower than sequential; TorchRL's
 ``MultiaSyncCollector`` runs its collector ahead of the weights at its own
 pace, with its per-step cost, and no fixed answer to which weights collected
 which batch. Here each batch is asked for with the weights and the torch

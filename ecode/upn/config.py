@@ -25,19 +25,19 @@ class PPOConfig:
     or ``"auto"`` (fast where the env allows it, i.e. no transforms besides
     :class:`~ecode.envs.DesignConditioning`).
 
-    ``compile=True`` runs each minibatch step (loss, backward, gradient clip,
-    Adam) through ``torch.compile``, once per policy: worth it for the shared
-    UPN, costly with per-design policies (each new policy compiles anew);
-    ``"auto"`` compiles for the shared UPN only. On Hopper it makes PPO 1.38x
-    faster, on CartPole's 2048-sample minibatches not at all
-    (``benchmarks/results/compile_update.md``).
+    ``compile=True`` runs each minibatch's loss, backward and gradient clip
+    through ``torch.compile`` as one graph (Adam's fused step stays eager),
+    once per policy: worth it for the shared UPN, costly with per-design
+    policies (each new policy compiles anew); ``"auto"`` compiles for the
+    shared UPN only. Measured in ``benchmarks/results/compile_update.md``;
+    nothing gained on CartPole's 2048-sample minibatches.
 
     ``overlap=True`` collects each next batch in a second process while this
     one runs the update (:class:`~ecode.upn.overlap.CollectorProcess`), one
-    update behind the learner: on 2 cores Hopper PPO runs about 1.4x faster,
-    but its final returns were lower on 5 of 5 Hopper ECoDe seeds (not
-    significantly; ``benchmarks/results/hopper_overlap.md``). Needs the fast
-    collector.
+    update behind the learner; each such stale batch is learned from as
+    decoupled PPO does (clipped around the current policy, advantages
+    reweighted). Speed and returns: ``benchmarks/results/hopper_overlap.md``.
+    Needs the fast collector.
 
     Examples:
         >>> cfg = PPOConfig(num_envs=8, frames_per_batch=256)

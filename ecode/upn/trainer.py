@@ -96,19 +96,32 @@ class _Policy:
         self.obs_norm = norms[0] if norms else None
         self.params = list(self.loss.parameters())
         self.max_grad_norm = cfg.max_grad_norm
-        # as in TorchRL's sota PPO: the whole minibatch step compiled, the backward with it
-        self.step = torch.compile(self._step) if compile else self._step
+        # ppo.compile: the loss, its backward and the gradient clip as one compiled graph. Dynamo
+        # breaks the graph at ``Tensor.backward()`` unless it traces autograd ops, and the fused Adam
+        # step is not traceable at all: one graph plus an eager Adam step is 1.4x faster per minibatch
+        # on Hopper than compiling the whole step (benchmarks/results/compile_update.md).
+        self.compiled = compile
+        self._backward = torch.compile(self._loss_backward) if compile else self._loss_backward
 
-    def _step(self, minibatch: TensorDictBase) -> dict[str, torch.Tensor]:
+    def step(self, minibatch: TensorDictBase) -> dict[str, torch.Tensor]:
         """One PPO minibatch step: loss, backward, gradient clip, Adam step; returns the loss terms."""
+        if self.compiled:
+            with torch._dynamo.config.patch(trace_autograd_ops=True):
+                terms = self._backward(minibatch)
+        else:
+            terms = self._backward(minibatch)
+        self.optimizer.step()
+        self.optimizer.zero_grad(set_to_none=True)
+        return terms
+
+    def _loss_backward(self, minibatch: TensorDictBase) -> dict[str, torch.Tensor]:
+        """The loss of ``minibatch``, its gradients (clipped) in the parameters' ``.grad``; returns the loss terms."""
         out = self.loss(minibatch)
         loss = out["loss_objective"] + out["loss_critic"]
         if "loss_entropy" in out.keys():
             loss = loss + out["loss_entropy"]
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.params, self.max_grad_norm)
-        self.optimizer.step()
-        self.optimizer.zero_grad(set_to_none=True)
         return {k: v.detach() for k, v in out.items() if k.startswith("loss_")}
 
     def observe(self, data: TensorDictBase) -> None:
@@ -453,16 +466,19 @@ class PPOTrainer:
             shuffles = [torch.randperm(data.numel()) for _ in range(self.config.epochs)]
             if j + 1 < iterations:
                 worker.submit(policy.actor.state_dict(), torch.get_rng_state())
-            yield data, functools.partial(self._update, policy, data, shuffles)
+            yield data, functools.partial(self._update, policy, data, shuffles, stale=j > 0)
 
-    def _update(self, policy: _Policy, data: TensorDictBase,
-                shuffles: Sequence[torch.Tensor] | None = None) -> dict[str, float]:
+    def _update(self, policy: _Policy, data: TensorDictBase, shuffles: Sequence[torch.Tensor] | None = None,
+                stale: bool = False) -> dict[str, float]:
         """GAE, then ``ppo.epochs`` PPO epochs over ``data``, each on one shuffle: ``shuffles[epoch]``, or
         drawn as the epoch starts (after the last epoch's steps: the first compiled step draws from the
-        generator too, and this order keeps the numbers of runs made before ``ppo.overlap`` existed)."""
+        generator too, and this order keeps the numbers of runs made before ``ppo.overlap`` existed).
+        ``stale``: ``data`` was collected by an older policy than this one (see :func:`_decouple`)."""
         cfg = self.config
         with torch.no_grad():
             policy.advantage(data)
+            if stale:
+                _decouple(policy, data)
         # Only the loss's keys, shuffled once per epoch and cut into contiguous
         # minibatches: one gather per epoch instead of one per minibatch.
         flat = data.reshape(-1).select(*policy.loss_keys)
@@ -569,6 +585,24 @@ class PPOTrainer:
         for key, policy_state in state["policies"].items():
             self.policy(key=key).load_state_dict(policy_state)
         self.trials_run = state["trials_run"]
+
+
+def _decouple(policy: _Policy, data: TensorDictBase) -> None:
+    """Decoupled PPO (Hilton et al., 2022, "Batch size-invariance for policy optimization") for a batch
+    that an older policy collected (``ppo.overlap``: one update back).
+
+    PPO's clip then keeps the update near the policy as it is now (the *proximal* policy) instead
+    of near the stale one, whose ratio to the current policy can already sit outside the clip range
+    (no gradient from those samples); the advantage is weighted by proximal / behaviour probability
+    so the objective stays the current policy's. ``ClipPPOLoss`` computes this unchanged once the
+    batch's log-probs are the proximal policy's and its advantages are weighted.
+    """
+    keys = policy.loss.tensor_keys
+    behaviour = data[keys.sample_log_prob]
+    proximal = policy.actor.get_dist(data).log_prob(data[keys.action])
+    weight = (proximal - behaviour).exp()
+    data[keys.advantage] = data[keys.advantage] * weight.reshape(data[keys.advantage].shape)
+    data[keys.sample_log_prob] = proximal.reshape(behaviour.shape)
 
 
 def _finished_returns(data: TensorDictBase) -> list[float]:

@@ -1,6 +1,5 @@
 import copy
 import functools
-import inspect
 import math
 
 import pytest
@@ -222,8 +221,8 @@ def test_compiled_minibatch_steps_learn_what_eager_ones_do():
     with pytest.raises(ValueError, match="ppo.compile='yes' is invalid"):
         PPOConfig(compile="yes")
     # "auto" compiles the shared UPN's step only (a per-design policy would compile anew for each design)
-    assert not inspect.ismethod(trainer(compile="auto").policy().step)
-    assert inspect.ismethod(trainer("per_design", compile="auto").policy((1.0,)).step)
+    assert trainer(compile="auto").policy().compiled
+    assert not trainer("per_design", compile="auto").policy((1.0,)).compiled
 
 
 def test_each_epoch_draws_its_shuffle_after_the_last_epochs_steps(monkeypatch):

@@ -15,7 +15,7 @@ from multiprocessing.connection import Connection
 
 import torch
 
-from ecode.upn.collector import FastCollector
+from ecode.upn.collector import FastCollector, check_fast_collectable
 
 
 def serve(conn: Connection) -> None:
@@ -39,6 +39,7 @@ def serve(conn: Connection) -> None:
             if kind == "open":
                 env_fn, env_kwargs, actor, collect_kwargs = args
                 env = env_fn(**env_kwargs)
+                check_fast_collectable(env, "ppo.overlap=true", "set ppo.overlap=false")
                 batches = iter(FastCollector(env, actor, **collect_kwargs))
             elif kind == "collect":
                 weights, rng = args

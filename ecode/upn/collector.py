@@ -34,22 +34,24 @@ __all__ = ["FastCollector", "check_fast_collectable", "fast_collectable"]
 _STEP_KEYS = ("next_observation", "reward", "done", "terminated", "truncated")
 
 
-def check_fast_collectable(env) -> None:
-    """Raises ValueError unless ``env`` is a batched base env under a :class:`DesignConditioning` only."""
+def check_fast_collectable(env, setting: str = "ppo.collector=fast", fix: str = "use ppo.collector=torchrl") -> None:
+    """Raises ValueError unless ``env`` is a batched base env under a :class:`DesignConditioning` only.
+
+    The message names ``setting`` (what needs the fast collector) and ``fix``.
+    """
     transforms = None
     if isinstance(env, TransformedEnv):
         transforms = list(env.transform) if isinstance(env.transform, Compose) else [env.transform]
     if not transforms or not all(isinstance(t, DesignConditioning) for t in transforms):
         raise ValueError(
-            f"ppo.collector=fast needs a design-conditioned env (a TransformedEnv whose only transform is "
+            f"{setting} needs a design-conditioned env (a TransformedEnv whose only transform is "
             f"DesignConditioning), got {type(env).__name__}"
             + (f" with {', '.join(type(t).__name__ for t in transforms)}" if transforms else "")
-            + ": use ppo.collector=torchrl"
+            + f": {fix}"
         )
     if len(env.batch_size) != 1:
         raise ValueError(
-            f"ppo.collector=fast needs an env with one batch dimension, got batch_size={list(env.batch_size)}: "
-            "use ppo.collector=torchrl"
+            f"{setting} needs an env with one batch dimension, got batch_size={list(env.batch_size)}: {fix}"
         )
 
 

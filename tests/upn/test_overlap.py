@@ -5,6 +5,7 @@ import math
 
 import pytest
 import torch
+from torchrl.envs import StepCounter
 
 from ecode.envs import make_env
 from ecode.envs.failure import DesignFailure
@@ -135,6 +136,20 @@ def test_a_design_the_collector_process_cannot_build_is_a_scored_failure():
 def test_an_env_factory_that_does_not_pickle_is_a_clear_error():
     t = overlapped(lambda **kwargs: make_env("cartpole", **kwargs))
     with pytest.raises(ValueError, match="ppo.overlap=true .* must pickle"):
+        t.train((0.5,), steps=256)
+    t.close()
+
+
+def cartpole_with_step_counter(**kwargs):
+    """CartPole with a transform besides DesignConditioning (one the fast collector cannot drive)."""
+    env = make_env("cartpole", **kwargs)
+    env.append_transform(StepCounter())
+    return env
+
+
+def test_an_env_the_fast_collector_cannot_drive_names_the_overlap_setting():
+    t = overlapped(cartpole_with_step_counter)
+    with pytest.raises(ValueError, match=r"ppo.overlap=true needs .* StepCounter: set ppo.overlap=false"):
         t.train((0.5,), steps=256)
     t.close()
 

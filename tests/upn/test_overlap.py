@@ -75,6 +75,7 @@ def test_each_batch_is_collected_by_the_weights_from_before_the_last_update(monk
 
 
 def test_a_stale_batch_is_clipped_around_the_current_policy_and_reweighted():
+    """Decoupled PPO, its importance weights truncated at 1 (the current policy is never weighted up)."""
     t = PPOTrainer(CARTPOLE, PPOConfig(**TINY), seed=0)
     policy = t.policy()
     env = t._make_env((1.0,), 4)
@@ -85,11 +86,11 @@ def test_a_stale_batch_is_clipped_around_the_current_policy_and_reweighted():
         current = policy.actor.get_dist(data).log_prob(data["action"])
         policy.advantage(data)
     behaviour, advantage = data["action_log_prob"].clone(), data["advantage"].clone()
-    assert not torch.allclose(current, behaviour)
+    assert ((current - behaviour) > 0).any() and ((current - behaviour) < 0).any()  # weights on both sides of 1
     with torch.no_grad():
         _decouple(policy, data)
     torch.testing.assert_close(data["action_log_prob"], current)  # PPO's ratio starts at 1
-    torch.testing.assert_close(data["advantage"], advantage * (current - behaviour).exp().reshape(advantage.shape))
+    torch.testing.assert_close(data["advantage"], advantage * (current - behaviour).exp().clamp(max=1.0).reshape(advantage.shape))
 
 
 def test_overlapped_runs_repeat_exactly_and_differ_from_sequential_ones():

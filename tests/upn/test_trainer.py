@@ -225,6 +225,17 @@ def test_compiled_minibatch_steps_learn_what_eager_ones_do():
     assert not trainer("per_design", compile="auto").policy((1.0,)).compiled
 
 
+def test_an_update_that_diverges_stops_with_a_clear_error():
+    t = trainer()
+    policy = t.policy()
+    env = t._make_env((1.0,), 4)
+    with torch.no_grad():
+        data = env.rollout(64, policy.actor, break_when_any_done=False)
+        next(policy.critic.parameters()).fill_(float("nan"))  # a diverged critic: its loss is not finite
+    with pytest.raises(FloatingPointError, match=r"PPO diverged: .*loss_critic=nan.* lower ppo.lr"):
+        t._update(policy, data)
+
+
 def test_each_epoch_draws_its_shuffle_after_the_last_epochs_steps(monkeypatch):
     # The order runs made before ppo.overlap depend on: the first compiled step draws from the generator too.
     t = trainer(epochs=3)

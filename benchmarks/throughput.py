@@ -15,7 +15,8 @@ For each env, in one run on this machine, it measures (env steps per second):
 * ``ppo``: ecode's end-to-end PPO (``PPOTrainer.train``: collection and updates) with the env's
   ``conf/ppo/<env>.yaml`` settings (compiled: the trial's second run; the first holds the compile);
   ``ppo_overlap``: the same with ``ppo.overlap=true`` (collection in a second process, its physics on
-  one thread, while the update runs here: see ``ecode/upn/overlap.py``);
+  one thread, while the update runs here: see ``ecode/upn/overlap.py``); ``ppo_overlap_2threads``: the
+  same with the collector's physics on two threads (batched MuJoCo backend only);
   ``update_ms``: its update's ms per minibatch step; ``plain_update_ms``: the same step in plain
   PyTorch (no TorchRL, no TensorDict), a floor; ``update_ceiling``: the env steps/s that the
   update's cost alone allows;
@@ -259,6 +260,9 @@ def main() -> None:
         overlap_kwargs = {**env_kwargs, "nthread": 1} if "nthread" in env_kwargs else env_kwargs
         overlapped = ppo_rate(env, dataclasses.replace(cfg, overlap=True), ppo_steps, overlap_kwargs)
         row["ppo_overlap"], row["ppo_overlap_update_share"] = overlapped["ppo"], overlapped["ppo_update_share"]
+        if mujoco_env and args.backend == "batched":  # the collector's physics on both cores, beside the update
+            row["ppo_overlap_2threads"] = ppo_rate(env, dataclasses.replace(cfg, overlap=True), ppo_steps,
+                                                   {**env_kwargs, "nthread": 2})["ppo"]
         row["plain_update_ms"] = min(plain_update_ms(env, cfg) for _ in range(args.repeats))
         row["update_ceiling"] = update_ceiling(cfg, row["update_ms"])
         row["compile"] = cfg.compile
@@ -284,19 +288,22 @@ def main() -> None:
 
     lines = ["# Throughput (env steps per second)", "", f"Machine: {machine}.", "", f"Produced by `{command}`.", "",
              "| env | backend | physics 1 core | physics 2 cores | gymnasium step | ecode collect | TorchRL Collector | "
-             "ecode PPO (sub-envs, time in updates) | ecode PPO, `ppo.overlap=true` (time in updates) | SB3 PPO | "
+             "ecode PPO (sub-envs, time in updates) | ecode PPO, `ppo.overlap=true` (time in updates) | "
+             "overlap, collector on 2 physics threads | SB3 PPO | "
              "ecode PPO / SB3 (overlap) | ecode PPO / physics 2 cores (overlap) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['env']} | {r['backend']} | {fmt(r.get('physics_1core'))} | {fmt(r.get('physics_2cores'))} | "
                      f"{fmt(r['gymnasium'])} | {fmt(r['collect'])} | {fmt(r['torchrl_collect'])} | "
                      f"{fmt(r['ppo'])} ({r['ppo_num_envs']}, {r['ppo_update_share']:.0%}) | "
-                     f"{fmt(r['ppo_overlap'])} ({r['ppo_overlap_update_share']:.0%}) | "
+                     f"{fmt(r['ppo_overlap'])} ({r['ppo_overlap_update_share']:.0%}) | {fmt(r.get('ppo_overlap_2threads'))} | "
                      f"{fmt(r['sb3_ppo'], 'not installed')} | {fmt(r['ppo_vs_sb3'])} ({fmt(r['overlap_vs_sb3'])}) | "
                      f"{fmt(r['ppo_vs_physics_2cores'])} ({fmt(r['overlap_vs_physics_2cores'])}) |")
     lines += ["", "With `ppo.overlap=true` the next batch is collected in a second process (physics on one thread) "
               "while this one updates, so a batch costs about the larger of collection and update, not their sum; "
-              "its time in updates is the share of the trial's wall time that the update ran."]
+              "its time in updates is the share of the trial's wall time that the update ran. The column after it "
+              "gives the collector's physics two threads (`env.nthread=2`), which then share the cores with the "
+              "update."]
     lines += ["", "Where the time goes: the PPO update's cost per minibatch step, ecode's (TorchRL's `ClipPPOLoss` "
               "and modules, `ppo.compile` as configured) against the same step in plain PyTorch, and the env steps/s "
               "that update cost alone allows (collection free).", "",

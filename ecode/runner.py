@@ -219,9 +219,13 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
                     "num_envs": result.num_envs,
                     "wall_time_s": round(result.wall_time_s, 4),
                     "update_time_s": round(result.update_time_s, 4),
+                    "skipped_steps": result.skipped_steps,
                     "failed": result.failed,
                     "error": result.error,
                 })
+                if result.skipped_steps:
+                    log.warning("trial %d skipped %d PPO minibatch steps whose gradient was not finite",
+                                trial.trial_id, result.skipped_steps)
                 if result.failed:
                     ledger["n_failed"] += 1
                     log.warning("trial %d failed and is scored -inf: %s", trial.trial_id, result.error)

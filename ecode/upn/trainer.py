@@ -46,6 +46,8 @@ class TrialResult:
     episodes still running at its end, and ``episodes`` is 0. A trial whose
     design could not be simulated (:class:`~ecode.envs.DesignFailure`) has
     ``failed=True``, the reason in ``error`` and ``score=-inf``.
+    ``skipped_steps`` counts the PPO minibatch steps skipped because their
+    gradient was not finite (see ``_Policy.step``).
 
     Examples:
         >>> result = TrialResult(score=9.5, steps=512, episodes=2, episode_returns=[9.0, 10.0],
@@ -63,6 +65,7 @@ class TrialResult:
     wall_time_s: float
     update_time_s: float = 0.0
     losses: dict[str, float] = field(default_factory=dict)
+    skipped_steps: int = 0
     failed: bool = False
     error: str | None = None
 
@@ -103,26 +106,36 @@ class _Policy:
         self.compiled = compile
         self._backward = torch.compile(self._loss_backward) if compile else self._loss_backward
 
-    def step(self, minibatch: TensorDictBase) -> dict[str, torch.Tensor]:
-        """One PPO minibatch step: loss, backward, gradient clip, Adam step; returns the loss terms."""
+    def step(self, minibatch: TensorDictBase) -> tuple[dict[str, torch.Tensor], bool]:
+        """One PPO minibatch step: loss, backward, gradient clip, Adam step.
+
+        Returns the loss terms and whether the step was taken: a step whose gradient is not
+        finite is skipped, as AMP's ``GradScaler`` skips one. ``ClipPPOLoss`` makes such gradients
+        from a finite loss: an action that the ``TanhNormal`` policy saturates has a log-prob of
+        -1000 or less, so a small policy change overflows its probability ratio to ``inf``, and
+        ``torch.min``'s backward multiplies that by the zero gradient of the clipped branch (NaN).
+        """
         if self.compiled:
             with torch._dynamo.config.patch(trace_autograd_ops=True):
-                terms = self._backward(minibatch)
+                terms, grad_norm = self._backward(minibatch)
         else:
-            terms = self._backward(minibatch)
-        self.optimizer.step()
+            terms, grad_norm = self._backward(minibatch)
+        taken = bool(torch.isfinite(grad_norm))
+        if taken:
+            self.optimizer.step()
         self.optimizer.zero_grad(set_to_none=True)
-        return terms
+        return terms, taken
 
-    def _loss_backward(self, minibatch: TensorDictBase) -> dict[str, torch.Tensor]:
-        """The loss of ``minibatch``, its gradients (clipped) in the parameters' ``.grad``; returns the loss terms."""
+    def _loss_backward(self, minibatch: TensorDictBase) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
+        """The loss of ``minibatch``, its gradients (clipped) in the parameters' ``.grad``; returns the loss
+        terms and the gradient's norm before the clip."""
         out = self.loss(minibatch)
         loss = out["loss_objective"] + out["loss_critic"]
         if "loss_entropy" in out.keys():
             loss = loss + out["loss_entropy"]
         loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.params, self.max_grad_norm)
-        return {k: v.detach() for k, v in out.items() if k.startswith("loss_")}
+        grad_norm = torch.nn.utils.clip_grad_norm_(self.params, self.max_grad_norm)
+        return {k: v.detach() for k, v in out.items() if k.startswith("loss_")}, grad_norm
 
     def observe(self, data: TensorDictBase) -> None:
         """Update the observation statistics with a collected batch."""
@@ -344,6 +357,7 @@ class PPOTrainer:
             batches = ((data, functools.partial(self._update, policy, data)) for data in source)
         losses: dict[str, float] = {}
         update_time = 0.0
+        skipped = 0  # minibatch steps whose gradient was not finite (see _Policy.step)
         done_iterations = 0
         failure = None
         try:
@@ -356,6 +370,7 @@ class PPOTrainer:
                     finished.extend(finished_j)
                 tick = time.perf_counter()
                 losses = update()
+                skipped += int(losses["skipped_steps"])
                 policy.observe(data)
                 update_time += time.perf_counter() - tick
                 done_iterations += 1
@@ -396,6 +411,7 @@ class PPOTrainer:
                 wall_time_s=0.0,
                 update_time_s=update_time / k,
                 losses=losses,
+                skipped_steps=skipped,
             ))
         wall = (time.perf_counter() - start) / k
         for result in results:
@@ -484,19 +500,18 @@ class PPOTrainer:
         flat = data.reshape(-1).select(*policy.loss_keys)
         n = flat.numel()
         minibatch = min(cfg.minibatch_size, n)
+        skipped = 0
         for epoch in range(cfg.epochs):
             shuffled = flat[shuffles[epoch] if shuffles is not None else torch.randperm(n)]
             for lo in range(0, n, minibatch):
-                losses = policy.step(shuffled[lo:lo + minibatch])
-        losses = {k: float(v) for k, v in losses.items()}
-        # A non-finite loss leaves non-finite weights behind, so one check per update finds it.
-        diverged = [f"{k}={v}" for k, v in losses.items() if not math.isfinite(v)]
-        if diverged:
+                losses, taken = policy.step(shuffled[lo:lo + minibatch])
+                skipped += not taken
+        if not all(bool(torch.isfinite(p).all()) for p in policy.params):
             raise FloatingPointError(
-                f"PPO diverged: {', '.join(diverged)} after an update, the policy's weights are no longer "
-                "finite; lower ppo.lr or ppo.max_grad_norm (the run's checkpoint holds the policy from before this trial)"
+                "PPO diverged: the policy's weights are no longer finite after an update; lower ppo.lr or "
+                "ppo.max_grad_norm (the run's checkpoint holds the policy from before this trial)"
             )
-        return losses
+        return {**{k: float(v) for k, v in losses.items()}, "skipped_steps": float(skipped)}
 
     # -- evaluation -------------------------------------------------------------
     @torch.no_grad()

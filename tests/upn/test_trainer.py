@@ -225,14 +225,31 @@ def test_compiled_minibatch_steps_learn_what_eager_ones_do():
     assert not trainer("per_design", compile="auto").policy((1.0,)).compiled
 
 
-def test_an_update_that_diverges_stops_with_a_clear_error():
-    t = trainer()
+def rollout(t, steps=64):
     policy = t.policy()
     env = t._make_env((1.0,), 4)
     with torch.no_grad():
-        data = env.rollout(64, policy.actor, break_when_any_done=False)
-        next(policy.critic.parameters()).fill_(float("nan"))  # a diverged critic: its loss is not finite
-    with pytest.raises(FloatingPointError, match=r"PPO diverged: .*loss_critic=nan.* lower ppo.lr"):
+        return policy, env.rollout(steps, policy.actor, break_when_any_done=False)
+
+
+def test_a_minibatch_step_whose_gradient_is_not_finite_is_skipped():
+    t = trainer()
+    policy, data = rollout(t)
+    data["action_log_prob"][0, 0] = -1e4  # its probability ratio overflows to inf: the loss's gradient is NaN
+    before = copy.deepcopy(policy.actor.state_dict())
+    losses = t._update(policy, data)
+    assert losses["skipped_steps"] == 2  # the sample's minibatch, once in each of 2 epochs; 4 steps were taken
+    after = policy.actor.state_dict()
+    assert all(torch.isfinite(after[k]).all() for k in after)
+    assert any(not torch.equal(after[k], before[k]) for k in before)
+
+
+def test_an_update_that_diverges_stops_with_a_clear_error():
+    t = trainer()
+    policy, data = rollout(t)
+    with torch.no_grad():
+        next(policy.critic.parameters()).fill_(float("nan"))  # a diverged critic
+    with pytest.raises(FloatingPointError, match=r"PPO diverged: the policy's weights are no longer finite.* lower ppo.lr"):
         t._update(policy, data)
 
 

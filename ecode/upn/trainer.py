@@ -34,6 +34,7 @@ from ecode.upn.normalization import RunningNorm
 from ecode.upn.overlap import CollectorProcess
 
 SHARED_KEY = "shared"
+MAX_IMPORTANCE_RATIO = 100.0  # the reference PPO-EWMA implementation's cap (TorchRL's ClipPPOLoss docs)
 
 
 @dataclass
@@ -88,6 +89,9 @@ class _Policy:
             critic_coeff=cfg.critic_coeff,
             loss_critic_type="l2",
             normalize_advantage=True,
+            # pi_theta / pi_behav capped (a no-op below the cap): a TanhNormal action near the clamp of
+            # +-1 can have a log-prob of -1000, whose ratio overflows after a small policy change
+            max_importance_ratio=MAX_IMPORTANCE_RATIO,
             functional=False,  # no target networks in PPO: the modules' own parameters, no per-call swap
         )
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.lr, fused=True)

@@ -232,16 +232,26 @@ def rollout(t, steps=64):
         return policy, env.rollout(steps, policy.actor, break_when_any_done=False)
 
 
+def test_an_overflowing_probability_ratio_is_capped_not_nan():
+    t = trainer()
+    policy, data = rollout(t)
+    data["action_log_prob"][0, 0] = -1e4  # a saturated action's log-prob: its ratio overflows to inf uncapped
+    before = copy.deepcopy(policy.actor.state_dict())
+    losses = t._update(policy, data)
+    assert losses["skipped_steps"] == 0 and math.isfinite(losses["loss_objective"])
+    after = policy.actor.state_dict()
+    assert any(not torch.equal(after[k], before[k]) for k in before)
+
+
 def test_a_minibatch_step_whose_gradient_is_not_finite_is_skipped():
     t = trainer()
     policy, data = rollout(t)
-    data["action_log_prob"][0, 0] = -1e4  # its probability ratio overflows to inf: the loss's gradient is NaN
+    data["next", "reward"][0, -1] = float("nan")  # GAE carries it back through sub-env 0's 64 samples
     before = copy.deepcopy(policy.actor.state_dict())
     losses = t._update(policy, data)
-    assert losses["skipped_steps"] == 2  # the sample's minibatch, once in each of 2 epochs; 4 steps were taken
+    assert losses["skipped_steps"] == 8  # 2 epochs of 4 minibatches of 64, each holding some of those samples
     after = policy.actor.state_dict()
-    assert all(torch.isfinite(after[k]).all() for k in after)
-    assert any(not torch.equal(after[k], before[k]) for k in before)
+    assert all(torch.equal(after[k], before[k]) for k in before)
 
 
 def test_an_update_that_diverges_stops_with_a_clear_error():

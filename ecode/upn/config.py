@@ -34,10 +34,10 @@ class PPOConfig:
 
     ``overlap=True`` collects each next batch in a second process while this
     one runs the update (:class:`~ecode.upn.overlap.CollectorProcess`), one
-    update behind the learner; each such stale batch is learned from as
-    decoupled PPO does (clipped around the current policy, advantages
-    reweighted). Speed and returns: ``benchmarks/results/hopper_overlap.md``.
-    Needs the fast collector.
+    update behind the learner (PPO's ratio against the logged log-probs
+    corrects for it). Speed and returns: ``benchmarks/results/hopper_overlap.md``
+    (final returns lower than sequential PPO's on Hopper; decoupled PPO did
+    not recover them: ``hopper_overlap_decoupled.md``). Needs the fast collector.
 
     Examples:
         >>> cfg = PPOConfig(num_envs=8, frames_per_batch=256)

@@ -486,19 +486,16 @@ class PPOTrainer:
             shuffles = [torch.randperm(data.numel()) for _ in range(self.config.epochs)]
             if j + 1 < iterations:
                 worker.submit(policy.actor.state_dict(), torch.get_rng_state())
-            yield data, functools.partial(self._update, policy, data, shuffles, stale=j > 0)
+            yield data, functools.partial(self._update, policy, data, shuffles)
 
-    def _update(self, policy: _Policy, data: TensorDictBase, shuffles: Sequence[torch.Tensor] | None = None,
-                stale: bool = False) -> dict[str, float]:
+    def _update(self, policy: _Policy, data: TensorDictBase,
+                shuffles: Sequence[torch.Tensor] | None = None) -> dict[str, float]:
         """GAE, then ``ppo.epochs`` PPO epochs over ``data``, each on one shuffle: ``shuffles[epoch]``, or
         drawn as the epoch starts (after the last epoch's steps: the first compiled step draws from the
-        generator too, and this order keeps the numbers of runs made before ``ppo.overlap`` existed).
-        ``stale``: ``data`` was collected by an older policy than this one (see :func:`_decouple`)."""
+        generator too, and this order keeps the numbers of runs made before ``ppo.overlap`` existed)."""
         cfg = self.config
         with torch.no_grad():
             policy.advantage(data)
-            if stale:
-                _decouple(policy, data)
         # Only the loss's keys, shuffled once per epoch and cut into contiguous
         # minibatches: one gather per epoch instead of one per minibatch.
         flat = data.reshape(-1).select(*policy.loss_keys)
@@ -612,26 +609,6 @@ class PPOTrainer:
         for key, policy_state in state["policies"].items():
             self.policy(key=key).load_state_dict(policy_state)
         self.trials_run = state["trials_run"]
-
-
-def _decouple(policy: _Policy, data: TensorDictBase) -> None:
-    """Decoupled PPO (Hilton et al., 2022, "Batch size-invariance for policy optimization") for a batch
-    that an older policy collected (``ppo.overlap``: one update back).
-
-    PPO's clip then keeps the update near the policy as it is now (the *proximal* policy) instead
-    of near the stale one, whose ratio to the current policy can already sit outside the clip range
-    (no gradient from those samples: 8-43% of a Hopper batch early in training); the advantage is
-    weighted by the proximal / behaviour probability ratio, truncated at 1 as V-trace truncates its
-    importance weights (Espeholt et al., 2018): untruncated, near-saturated actions gave weights of
-    thousands and the loss went infinite within a Hopper run. ``ClipPPOLoss`` computes this unchanged
-    once the batch's log-probs are the proximal policy's and its advantages are weighted.
-    """
-    keys = policy.loss.tensor_keys
-    behaviour = data[keys.sample_log_prob]
-    proximal = policy.actor.get_dist(data).log_prob(data[keys.action])
-    weight = (proximal - behaviour).exp().clamp(max=1.0)
-    data[keys.advantage] = data[keys.advantage] * weight.reshape(data[keys.advantage].shape)
-    data[keys.sample_log_prob] = proximal.reshape(behaviour.shape)
 
 
 def _finished_returns(data: TensorDictBase) -> list[float]:

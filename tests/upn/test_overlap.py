@@ -11,7 +11,6 @@ from ecode.envs import make_env
 from ecode.envs.failure import DesignFailure
 from ecode.upn import PPOConfig, PPOTrainer
 from ecode.upn.overlap import CollectorProcess
-from ecode.upn.trainer import _decouple
 
 TINY = dict(num_envs=4, frames_per_batch=128, min_steps_per_env=64, minibatch_size=64, epochs=2)
 CARTPOLE = functools.partial(make_env, "cartpole")
@@ -50,9 +49,9 @@ def test_each_batch_is_collected_by_the_weights_from_before_the_last_update(monk
     seen = []  # (the actor's weights as the update starts, the batch)
     update = PPOTrainer._update
 
-    def recording(self, policy, data, shuffles=None, stale=False):
-        seen.append((copy.deepcopy(policy.actor.state_dict()), data.clone(), stale))
-        return update(self, policy, data, shuffles, stale)
+    def recording(self, policy, data, shuffles=None):
+        seen.append((copy.deepcopy(policy.actor.state_dict()), data.clone()))
+        return update(self, policy, data, shuffles)
 
     monkeypatch.setattr(PPOTrainer, "_update", recording)
     t = overlapped()
@@ -66,31 +65,11 @@ def test_each_batch_is_collected_by_the_weights_from_before_the_last_update(monk
         with torch.no_grad():
             return actor.get_dist(data).log_prob(data["action"])
 
-    for j, (own, data, stale) in enumerate(seen):
+    for j, (own, data) in enumerate(seen):
         collector = seen[max(j - 1, 0)][0]  # batch 0 and 1: the trial's first weights; then one update behind
         torch.testing.assert_close(log_prob(collector, data), data["action_log_prob"])
-        assert stale == (j >= 1)  # the update corrects for it (decoupled PPO)
         if j >= 1:  # sequential PPO would have collected it with these
             assert not torch.allclose(log_prob(own, data), data["action_log_prob"])
-
-
-def test_a_stale_batch_is_clipped_around_the_current_policy_and_reweighted():
-    """Decoupled PPO, its importance weights truncated at 1 (the current policy is never weighted up)."""
-    t = PPOTrainer(CARTPOLE, PPOConfig(**TINY), seed=0)
-    policy = t.policy()
-    env = t._make_env((1.0,), 4)
-    with torch.no_grad():
-        data = env.rollout(32, policy.actor, break_when_any_done=False)  # the behaviour policy's batch
-        for p in policy.actor.parameters():  # the learner has moved on since
-            p.add_(0.3 * torch.randn_like(p))
-        current = policy.actor.get_dist(data).log_prob(data["action"])
-        policy.advantage(data)
-    behaviour, advantage = data["action_log_prob"].clone(), data["advantage"].clone()
-    assert ((current - behaviour) > 0).any() and ((current - behaviour) < 0).any()  # weights on both sides of 1
-    with torch.no_grad():
-        _decouple(policy, data)
-    torch.testing.assert_close(data["action_log_prob"], current)  # PPO's ratio starts at 1
-    torch.testing.assert_close(data["advantage"], advantage * (current - behaviour).exp().clamp(max=1.0).reshape(advantage.shape))
 
 
 def test_overlapped_runs_repeat_exactly_and_differ_from_sequential_ones():

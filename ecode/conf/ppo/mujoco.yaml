@@ -11,4 +11,4 @@ lr: 3.0e-4
 entropy_coeff: 0.0
 normalize_observations: true   # running mean/std inside the UPN, saved with it
 reward_scale: 0.1              # PPO learns from reward * 0.1; scores and returns stay in env units
-compile: auto                  # torch.compile the minibatch step for the shared UPN: 1.38x on Hopper (benchmarks/results/compile_update.md)
+compile: auto                  # torch.compile loss+backward+clip for the shared UPN: 1.51x PPO on Hopper (benchmarks/results/compile_update.md)

@@ -105,8 +105,9 @@ class _Policy:
         self.max_grad_norm = cfg.max_grad_norm
         # ppo.compile: the loss, its backward and the gradient clip as one compiled graph. Dynamo
         # breaks the graph at ``Tensor.backward()`` unless it traces autograd ops, and the fused Adam
-        # step is not traceable at all: one graph plus an eager Adam step is 1.4x faster per minibatch
-        # on Hopper than compiling the whole step (benchmarks/results/compile_update.md).
+        # step is not traceable at all. One graph plus an eager Adam step: 2.0x eager's speed per Hopper
+        # minibatch, where the whole step compiled (in pieces) gave 1.55x (benchmarks/results/compile_update.md
+        # now and at f0eeb51).
         self.compiled = compile
         self._backward = torch.compile(self._loss_backward) if compile else self._loss_backward
 

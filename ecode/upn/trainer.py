@@ -90,7 +90,7 @@ class _Policy:
             loss_critic_type="l2",
             normalize_advantage=True,
             # pi_theta / pi_behav capped (a no-op below the cap): a TanhNormal action near the clamp of
-            # +-1 can have a log-prob of -1000, whose ratio overflows after a small policy change
+            # +-1 can have a log-prob far below zero, whose ratio overflows after a small policy change
             max_importance_ratio=MAX_IMPORTANCE_RATIO,
             functional=False,  # no target networks in PPO: the modules' own parameters, no per-call swap
         )
@@ -116,8 +116,8 @@ class _Policy:
 
         Returns the loss terms and whether the step was taken: a step whose gradient is not
         finite is skipped, as AMP's ``GradScaler`` skips one. ``ClipPPOLoss`` makes such gradients
-        from a finite loss: an action that the ``TanhNormal`` policy saturates has a log-prob of
-        -1000 or less, so a small policy change overflows its probability ratio to ``inf``, and
+        from a finite loss: an action that the ``TanhNormal`` policy saturates has a log-prob far
+        below zero, so a small policy change overflows its probability ratio to ``inf``, and
         ``torch.min``'s backward multiplies that by the zero gradient of the clipped branch (NaN).
         """
         if self.compiled:

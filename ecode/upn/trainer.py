@@ -374,13 +374,13 @@ class PPOTrainer:
                     returns[j].extend(finished_j)
                     finished.extend(finished_j)
                 tick = time.perf_counter()
-                losses = update()
-                skipped += int(losses["skipped_steps"])
+                losses, skipped_now = update()
+                skipped += skipped_now
                 policy.observe(data)
                 update_time += time.perf_counter() - tick
                 done_iterations += 1
                 if self.on_iteration is not None:
-                    metrics = {**losses, "frames": float(data.numel())}
+                    metrics = {**losses, "skipped_steps": float(skipped_now), "frames": float(data.numel())}
                     if finished:
                         metrics["episode_return"] = sum(finished) / len(finished)
                     self.on_iteration(metrics)
@@ -490,10 +490,11 @@ class PPOTrainer:
             yield data, functools.partial(self._update, policy, data, shuffles)
 
     def _update(self, policy: _Policy, data: TensorDictBase,
-                shuffles: Sequence[torch.Tensor] | None = None) -> dict[str, float]:
+                shuffles: Sequence[torch.Tensor] | None = None) -> tuple[dict[str, float], int]:
         """GAE, then ``ppo.epochs`` PPO epochs over ``data``, each on one shuffle: ``shuffles[epoch]``, or
         drawn as the epoch starts (after the last epoch's steps: the first compiled step draws from the
-        generator too, and this order keeps the numbers of runs made before ``ppo.overlap`` existed)."""
+        generator too, and this order keeps the numbers of runs made before ``ppo.overlap`` existed).
+        Returns the last minibatch's loss terms and how many minibatch steps were skipped (``_Policy.step``)."""
         cfg = self.config
         with torch.no_grad():
             policy.advantage(data)
@@ -513,7 +514,7 @@ class PPOTrainer:
                 "PPO diverged: the policy's weights are no longer finite after an update; lower ppo.lr or "
                 "ppo.max_grad_norm (the run's checkpoint holds the policy from before this trial)"
             )
-        return {**{k: float(v) for k, v in losses.items()}, "skipped_steps": float(skipped)}
+        return {k: float(v) for k, v in losses.items()}, skipped
 
     # -- evaluation -------------------------------------------------------------
     @torch.no_grad()

@@ -208,9 +208,9 @@ def test_compiled_minibatch_steps_learn_what_eager_ones_do():
     before = copy.deepcopy(policy_e.actor.state_dict())
     for _ in range(2):  # the second update runs the compiled graph again, with Adam's state
         torch.manual_seed(0)
-        losses_e = eager._update(policy_e, data.clone())
+        losses_e, _ = eager._update(policy_e, data.clone())
         torch.manual_seed(0)
-        losses_c = compiled._update(policy_c, data.clone())
+        losses_c, _ = compiled._update(policy_c, data.clone())
     assert losses_e.keys() == losses_c.keys()
     for k in losses_e:
         assert losses_c[k] == pytest.approx(losses_e[k], rel=1e-3, abs=1e-5), k
@@ -237,8 +237,8 @@ def test_an_overflowing_probability_ratio_is_capped_not_nan():
     policy, data = rollout(t)
     data["action_log_prob"][0, 0] = -1e4  # a saturated action's log-prob: its ratio overflows to inf uncapped
     before = copy.deepcopy(policy.actor.state_dict())
-    losses = t._update(policy, data)
-    assert losses["skipped_steps"] == 0 and math.isfinite(losses["loss_objective"])
+    losses, skipped = t._update(policy, data)
+    assert skipped == 0 and math.isfinite(losses["loss_objective"])
     after = policy.actor.state_dict()
     assert any(not torch.equal(after[k], before[k]) for k in before)
 
@@ -248,8 +248,8 @@ def test_a_minibatch_step_whose_gradient_is_not_finite_is_skipped():
     policy, data = rollout(t)
     data["next", "reward"][0, -1] = float("nan")  # GAE carries it back through sub-env 0's 64 samples
     before = copy.deepcopy(policy.actor.state_dict())
-    losses = t._update(policy, data)
-    assert losses["skipped_steps"] == 8  # 2 epochs of 4 minibatches of 64, each holding some of those samples
+    _, skipped = t._update(policy, data)
+    assert skipped == 8  # 2 epochs of 4 minibatches of 64, each holding some of those samples
     after = policy.actor.state_dict()
     assert all(torch.equal(after[k], before[k]) for k in before)
 

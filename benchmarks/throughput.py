@@ -108,7 +108,7 @@ def gymnasium_rate(gym_id: str, steps: int) -> float:
 def collect_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict, fast: bool) -> float:
     env = make_env(env_name, num_envs=cfg.num_envs, seed=0, **env_kwargs)
     actor, _ = make_upn(env.observation_spec, env.full_action_spec["action"], hidden_sizes=cfg.hidden_sizes,
-                        normalize_observations=cfg.normalize_observations)
+                        normalize_observations=cfg.normalize_observations, init_scale=cfg.init_scale)
     rollout = max(64, cfg.frames_per_batch // cfg.num_envs)
     batches = 1 + -(-steps // (rollout * cfg.num_envs))
     if fast:

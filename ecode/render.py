@@ -122,7 +122,7 @@ def render_run(run_dir: str | Path, out_dir: str | Path | None = None, max_steps
     env = make_env(name, design=design, num_envs=1, seed=0, **kwargs)
     ppo = PPOConfig(**config["ppo"])
     actor, _ = make_upn(env.observation_spec, env.action_spec, hidden_sizes=ppo.hidden_sizes,
-                        normalize_observations=ppo.normalize_observations)
+                        normalize_observations=ppo.normalize_observations, init_scale=ppo.init_scale)
     actor.load_state_dict(weights["actor"])
     frame = _frame_source(name, env)
     steps = max_steps or int(env.base_env.max_episode_steps)

@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass, field
 SCORE_MODES = ("train", "eval")
 POLICY_MODES = ("shared", "per_design")
 COLLECTORS = ("auto", "fast", "torchrl")
+SCALE_FLOOR = 0.01  # the least scale of a continuous policy: tensordict's biased softplus's minimum
 
 
 @dataclass
@@ -39,6 +40,11 @@ class PPOConfig:
     (final returns lower than sequential PPO's on Hopper; decoupled PPO did
     not recover them: ``hopper_overlap_decoupled.md``). Needs the fast collector.
 
+    ``init_scale`` is the continuous policy's initial action noise: the
+    TanhNormal's scale (std before the tanh) that an untrained network outputs.
+    It sets the bias of the scale's softplus, so it is part of the network
+    (a saved policy needs the same value to act the same).
+
     Examples:
         >>> cfg = PPOConfig(num_envs=8, frames_per_batch=256)
         >>> cfg.epochs
@@ -59,6 +65,7 @@ class PPOConfig:
     max_grad_norm: float = 0.5
     hidden_sizes: list[int] = field(default_factory=lambda: [64, 64, 64])
     normalize_observations: bool = False
+    init_scale: float = 1.0
     reward_scale: float = 1.0
     score: str = "train"
     score_episodes: int = 10
@@ -83,6 +90,8 @@ class PPOConfig:
             raise ValueError(f"ppo.collector={self.collector!r} is invalid: choose from {', '.join(COLLECTORS)}")
         if not self.reward_scale > 0:
             raise ValueError(f"ppo.reward_scale={self.reward_scale!r} is invalid: must be > 0")
+        if not self.init_scale > SCALE_FLOOR:
+            raise ValueError(f"ppo.init_scale={self.init_scale!r} is invalid: must be > {SCALE_FLOOR} (the scale's floor)")
         if not self.lr > 0:
             raise ValueError(f"ppo.lr={self.lr!r} is invalid: must be > 0")
         if not isinstance(self.overlap, bool):

@@ -17,6 +17,7 @@ from torchrl.data import Categorical as CategoricalSpec
 from torchrl.data import OneHot, TensorSpec
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal
 
+from ecode.upn.config import SCALE_FLOOR
 from ecode.upn.normalization import RunningNorm
 from torch.distributions import Categorical
 
@@ -119,6 +120,7 @@ def make_upn(
     activation: type[nn.Module] = nn.Tanh,
     in_keys: Sequence[str] = IN_KEYS,
     normalize_observations: bool = False,
+    init_scale: float = 1.0,
 ) -> tuple[ProbabilisticActor, TensorDictModule]:
     """Build the UPN actor and critic for an env's specs.
 
@@ -135,6 +137,10 @@ def make_upn(
         in_keys: observation keys the networks read, concatenated in this order.
         normalize_observations: put a :class:`~ecode.upn.normalization.RunningNorm`
             (shared by actor and critic) on ``in_keys[0]``; the trainer updates it.
+        init_scale: the TanhNormal's scale (std before the tanh) at initialisation,
+            for continuous actions: ``NormalParamExtractor``'s biased softplus maps
+            an output of 0, which the small initial output layer gives, to it; the
+            scale never falls below ``SCALE_FLOOR`` (0.01, the softplus's minimum).
 
     Returns:
         ``(actor, critic)``: a ``ProbabilisticActor`` writing ``"action"`` and
@@ -148,6 +154,8 @@ def make_upn(
         >>> td["action"].shape, td["state_value"].shape
         (torch.Size([4]), torch.Size([4, 1]))
     """
+    if not init_scale > SCALE_FLOOR:
+        raise ValueError(f"init_scale={init_scale!r} is invalid: must be > {SCALE_FLOOR} (the scale's floor)")
     in_keys = list(in_keys)
     in_features = _feature_dim(observation_spec, in_keys)
     norm = RunningNorm(observation_spec[in_keys[0]].shape[-1]) if normalize_observations else None
@@ -172,7 +180,7 @@ def make_upn(
         action_dim = action_spec.shape[-1]
         params = TensorDictSequential(
             _TensorWriter(trunk(2 * action_dim), in_keys=in_keys, out_keys=["params"]),
-            _TensorWriter(NormalParamExtractor(), in_keys=["params"], out_keys=["loc", "scale"]),
+            _TensorWriter(NormalParamExtractor(scale_mapping=f"biased_softplus_{float(init_scale)}"), in_keys=["params"], out_keys=["loc", "scale"]),
         )
         actor = ProbabilisticActor(
             params,

@@ -227,7 +227,8 @@ class PPOTrainer:
             generator_state = torch.random.get_rng_state()
             torch.manual_seed(self.seed * 7919 + len(self._policies))
             actor, critic = make_upn(*self._specs, hidden_sizes=self.config.hidden_sizes,
-                                     normalize_observations=self.config.normalize_observations)
+                                     normalize_observations=self.config.normalize_observations,
+                                     init_scale=self.config.init_scale)
             torch.random.set_rng_state(generator_state)
             compile = self.config.compile is True or (self.config.compile == "auto" and self.policy_mode == "shared")
             self._policies[key] = _Policy(actor, critic, self.config, compile=compile)

@@ -1,3 +1,4 @@
+import pytest
 import torch
 from torchrl.data import Bounded, Composite, Unbounded
 
@@ -44,3 +45,20 @@ def test_default_architecture_is_three_hidden_layers_of_64():
     for module, out in ((actor, 3), (critic, 1)):
         shapes = [(m.in_features, m.out_features) for m in module.modules() if isinstance(m, torch.nn.Linear)]
         assert shapes == [(6 + 4, 64), (64, 64), (64, 64), (64, out)]
+
+
+def test_init_scale_sets_the_initial_action_noise():
+    obs_spec, action_spec = _continuous_specs()
+    td = obs_spec.rand()
+    for init_scale in (1.0, 0.2):
+        torch.manual_seed(0)
+        actor, _ = make_upn(obs_spec, action_spec, init_scale=init_scale)
+        scale = actor(td.clone())["scale"]
+        # the output layer starts near zero, so the scale starts near init_scale
+        assert torch.allclose(scale, torch.full_like(scale, init_scale), rtol=0.05)
+
+
+def test_init_scale_must_be_positive():
+    obs_spec, action_spec = _continuous_specs()
+    with pytest.raises(ValueError, match=r"init_scale=0\.0 is invalid: must be > 0\.01"):
+        make_upn(obs_spec, action_spec, init_scale=0.0)

@@ -273,3 +273,14 @@ def test_each_epoch_draws_its_shuffle_after_the_last_epochs_steps(monkeypatch):
     monkeypatch.setattr(torch, "randperm", lambda *a, **k: events.append("shuffle") or randperm(*a, **k))
     t.train((0.5,), steps=128)
     assert events == ["shuffle", "step", "step"] * 3  # 128 frames in 64-frame minibatches, 3 epochs
+
+
+def test_init_scale_reaches_the_policy_and_bad_values_are_rejected():
+    t = trainer(env="hopper", init_scale=0.25, normalize_observations=True)
+    env = t._make_env((1.0, 1.0), 2)
+    with torch.no_grad():
+        scale = t.policy().actor(env.reset())["scale"]
+    env.close()
+    assert torch.allclose(scale, torch.full_like(scale, 0.25), rtol=0.05)
+    with pytest.raises(ValueError, match=r"ppo.init_scale=0.01 is invalid: must be > 0.01"):
+        PPOConfig(init_scale=0.01)

@@ -12,6 +12,7 @@ entropy_coeff: 0.0
 critic_coeff: 0.5
 max_grad_norm: 0.5
 hidden_sizes: [64, 64, 64]
+init_scale: 1.0           # continuous actions: the TanhNormal's initial scale (std before the tanh)
 score: train              # train: mean of the trial's last score_episodes episodes | eval: deterministic episodes (counted in the budget)
 score_episodes: 10
 eval_episodes: 10

@@ -35,6 +35,8 @@ import torch
 
 __all__ = ["CollectorProcess"]
 
+STOP_TIMEOUT_S = 5.0  # how long close() waits for the worker to stop before it kills it
+
 
 class CollectorProcess:
     """A worker process that collects one trial's batches with :class:`~ecode.upn.FastCollector`.
@@ -138,7 +140,8 @@ def _stop(conn, process) -> None:
     except (OSError, ValueError):
         pass
     try:
-        process.wait(timeout=5)
-    except subprocess.TimeoutExpired:
+        process.wait(timeout=STOP_TIMEOUT_S)
+    except subprocess.TimeoutExpired:  # say, still importing torch on a loaded machine
         process.kill()
+        process.wait()  # reaped, so that the process has stopped when close() returns
     conn.close()

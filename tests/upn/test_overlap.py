@@ -150,3 +150,16 @@ def test_close_stops_the_collector_process():
     assert process.poll() is not None
     with pytest.raises(RuntimeError, match="no request is pending"):
         worker.result()
+
+
+def test_close_kills_a_worker_that_does_not_stop(monkeypatch):
+    import signal
+
+    from ecode.upn import overlap
+
+    monkeypatch.setattr(overlap, "STOP_TIMEOUT_S", 0.2)
+    worker = CollectorProcess()
+    process = worker._process
+    process.send_signal(signal.SIGSTOP)  # it cannot read the stop request
+    worker.close()
+    assert process.poll() is not None

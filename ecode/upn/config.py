@@ -36,9 +36,10 @@ class PPOConfig:
     ``overlap=True`` collects each next batch in a second process while this
     one runs the update (:class:`~ecode.upn.overlap.CollectorProcess`), one
     update behind the learner (PPO's ratio against the logged log-probs
-    corrects for it). Speed and returns: ``benchmarks/results/hopper_overlap.md``
-    (final returns lower than sequential PPO's on Hopper; decoupled PPO did
-    not recover them: ``hopper_overlap_decoupled.md``). Needs the fast collector.
+    corrects for it). Speed and returns: ``benchmarks/results/hopper_overlap_10seeds.md``
+    (final returns lower than sequential PPO's on Hopper, not significantly over
+    10 seeds; decoupled PPO did not recover them: ``hopper_overlap_decoupled.md``).
+    Needs the fast collector.
 
     ``init_scale`` is the continuous policy's initial action noise: the
     TanhNormal's scale (std before the tanh) that an untrained network outputs.

@@ -64,6 +64,7 @@ def main() -> None:
     env_kwargs = {"backend": args.backend}
     if args.backend == "batched":
         env_kwargs["nthread"] = args.nthread
+    keys = list(dict.fromkeys(k for setting in args.settings for k in setting))  # the table's setting columns
     for setting in args.settings:
         cfg = dataclasses.replace(base, **setting)
         steps, wall, update, scores, curves = 0, 0.0, 0.0, [], []
@@ -81,7 +82,7 @@ def main() -> None:
             steps += done
             scores.append(last.score)
             curves.append(curve)
-        row = {**setting, "seeds": args.seeds, "steps_per_seed": steps // len(args.seeds), "steps_per_s": steps / wall,
+        row = {**{k: getattr(cfg, k) for k in keys}, "seeds": args.seeds, "steps_per_seed": steps // len(args.seeds), "steps_per_s": steps / wall,
                "update_share": update / wall, "scores": scores, "score_mean": statistics.mean(scores),
                "score_std": statistics.pstdev(scores),
                "curve": [statistics.mean(trial) for trial in zip(*curves)]}
@@ -93,7 +94,6 @@ def main() -> None:
                f"--seeds {' '.join(map(str, args.seeds))} --backend {args.backend} --nthread {args.nthread}")
     if args.settings is not SETTINGS:
         command += " --settings " + " ".join(f"'{json.dumps(setting)}'" for setting in args.settings)
-    keys = list(dict.fromkeys(k for setting in args.settings for k in setting))
     out = Path(args.out)
     out.with_suffix(".json").write_text(json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2) + "\n")
     lines = [f"# PPO update settings on {args.env} (default design, {args.steps:,} steps per seed)", "",
@@ -103,12 +103,12 @@ def main() -> None:
              "| " + " | ".join(COLUMNS.get(k, k) for k in keys) + " | env steps / s | time in updates | score | per seed |",
              "|---" * (len(keys) + 4) + "|"]
     for r in rows:
-        lines.append("| " + " | ".join(str(r.get(k, getattr(base, k))).lower() for k in keys) + " | "
+        lines.append("| " + " | ".join(str(r[k]).lower() for k in keys) + " | "
                      f"{r['steps_per_s']:,.0f} | {r['update_share']:.0%} | {r['score_mean']:.1f} ± {r['score_std']:.1f} | "
                      f"{' / '.join(f'{x:.0f}' for x in r['scores'])} |")
     lines += ["", "Score of each 45k-step trial, mean over seeds (a learning curve):", ""]
     for r in rows:
-        lines.append("- " + ", ".join(f"{k}={str(r.get(k, getattr(base, k))).lower()}" for k in keys) + ": "
+        lines.append("- " + ", ".join(f"{k}={str(r[k]).lower()}" for k in keys) + ": "
                      + " ".join(f"{x:.0f}" for x in r["curve"]))
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
 

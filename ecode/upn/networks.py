@@ -180,7 +180,8 @@ def make_upn(
         action_dim = action_spec.shape[-1]
         params = TensorDictSequential(
             _TensorWriter(trunk(2 * action_dim), in_keys=in_keys, out_keys=["params"]),
-            _TensorWriter(NormalParamExtractor(scale_mapping=f"biased_softplus_{float(init_scale)}"), in_keys=["params"], out_keys=["loc", "scale"]),
+            _TensorWriter(NormalParamExtractor(scale_mapping=f"biased_softplus_{float(init_scale)}"),
+                          in_keys=["params"], out_keys=["loc", "scale"]),
         )
         actor = ProbabilisticActor(
             params,

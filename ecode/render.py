@@ -31,7 +31,7 @@ from ecode.envs import get_design_space, make_env
 from ecode.envs.mujoco import register_robot
 from ecode.upn import PPOConfig, make_upn
 
-__all__ = ["main", "render_run"]
+__all__ = ["load_best_policy", "main", "render_run"]
 SIZE = (320, 240)
 
 
@@ -104,6 +104,30 @@ def _load_run(run_dir: Path) -> tuple[dict, dict, dict]:
     return summary, config, torch.load(weights_path, weights_only=True)
 
 
+def load_best_policy(run_dir: str | Path, num_envs: int = 1, seed: int = 0):
+    """A finished run's best design as an env of ``num_envs`` sub-envs, and the actor of its best trial.
+
+    Returns ``(summary, config, env, actor)``: the run's ``summary.json`` and config, the design-conditioned env
+    of the best design and the actor loaded with ``best_policy.pt``.
+
+    Examples:
+        >>> summary, config, env, actor = load_best_policy("outputs/cartpole_ecode_seed0", num_envs=4)  # doctest: +SKIP
+        >>> env.rollout(500, actor).shape  # doctest: +SKIP
+    """
+    summary, config, weights = _load_run(Path(run_dir))
+    name = summary["env"]
+    if config["env"].get("robot"):  # a user's robot YAML: known to this process once registered
+        register_robot(config["env"]["robot"], name=name, overwrite=True)
+    space = get_design_space(name)
+    design = [summary["best_design"][p] for p in space.names]
+    env = make_env(name, design=design, num_envs=num_envs, seed=seed, **dict(config["env"].get("kwargs") or {}))
+    ppo = PPOConfig(**config["ppo"])
+    actor, _ = make_upn(env.observation_spec, env.action_spec, hidden_sizes=ppo.hidden_sizes,
+                        normalize_observations=ppo.normalize_observations, init_scale=ppo.init_scale)
+    actor.load_state_dict(weights["actor"])
+    return summary, config, env, actor
+
+
 def render_run(run_dir: str | Path, out_dir: str | Path | None = None, max_steps: int | None = None,
                every: int = 2) -> tuple[Path, Path]:
     """Writes ``best_design.gif`` and ``designs.png`` for a finished run; returns their paths."""
@@ -112,18 +136,11 @@ def render_run(run_dir: str | Path, out_dir: str | Path | None = None, max_steps
     run_dir = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else run_dir
     out.mkdir(parents=True, exist_ok=True)
-    summary, config, weights = _load_run(run_dir)
+    summary, config, env, actor = load_best_policy(run_dir)
     name = summary["env"]
-    if config["env"].get("robot"):  # a user's robot YAML: known to this process once registered
-        register_robot(config["env"]["robot"], name=name, overwrite=True)
     space = get_design_space(name)
     design = [summary["best_design"][p] for p in space.names]
     kwargs = dict(config["env"].get("kwargs") or {})
-    env = make_env(name, design=design, num_envs=1, seed=0, **kwargs)
-    ppo = PPOConfig(**config["ppo"])
-    actor, _ = make_upn(env.observation_spec, env.action_spec, hidden_sizes=ppo.hidden_sizes,
-                        normalize_observations=ppo.normalize_observations, init_scale=ppo.init_scale)
-    actor.load_state_dict(weights["actor"])
     frame = _frame_source(name, env)
     steps = max_steps or int(env.base_env.max_episode_steps)
     td = env.reset()

@@ -38,3 +38,21 @@ def test_render_of_an_unfinished_run_is_a_one_line_error(tmp_path):
                           text=True)
     assert done.returncode == 2
     assert done.stderr.strip() == f"ecode.render: error: {tmp_path} holds no summary.json: render a finished run"
+
+
+def test_load_best_policy_gives_the_best_design_and_its_policy(tmp_path):
+    import json
+
+    import torch
+
+    from ecode.render import load_best_policy
+
+    assert cli("env=cartpole", f"hydra.run.dir={tmp_path}", *TINY).returncode == 0
+    summary, config, env, actor = load_best_policy(tmp_path, num_envs=3, seed=1)
+    assert summary == json.loads((tmp_path / "summary.json").read_text())
+    assert config["env"]["name"] == "cartpole"
+    assert env.batch_size == torch.Size([3])
+    assert env.base_env.design[:, 0].tolist() == pytest.approx([summary["best_design"]["pole_length"]] * 3)
+    saved = torch.load(tmp_path / "best_policy.pt", weights_only=True)["actor"]
+    assert all(torch.equal(value, saved[name]) for name, value in actor.state_dict().items())
+    assert env.rollout(5, actor)["action"].shape[:2] == (3, 5)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-SCORE_MODES = ("train", "eval")
+SCORE_MODES = ("train", "train_started", "eval")
 POLICY_MODES = ("shared", "per_design")
 COLLECTORS = ("auto", "fast", "torchrl")
 SCALE_FLOOR = 0.01  # the least scale of a continuous policy: tensordict's biased softplus's minimum
@@ -19,6 +19,17 @@ class PPOConfig:
     one; ``min_steps_per_env=None`` means the env's episode limit), so that
     episodes finish inside the trial and its score (the mean return of its last
     ``score_episodes`` completed episodes) is measured.
+
+    ``score`` says which episodes score a trial: ``"train"``, the last
+    ``score_episodes`` training episodes to end; ``"train_started"``, the last
+    ``score_episodes`` to start among those that started at least an episode
+    limit before the trial's end (so each ran to its end, and none was chosen
+    for how it went; in trials shorter than that, as ``"train"``); ``"eval"``,
+    ``eval_episodes`` deterministic episodes after training, counted in the
+    trial's steps. ``"train"`` overrates policies whose episodes sometimes reach
+    the time limit: sub-envs reset together, so those episodes end together, and
+    a trial that ends soon after is scored mostly by them
+    (``benchmarks/results/score_bias.md``).
 
     ``collector`` picks how batches are gathered: ``"fast"``
     (:class:`~ecode.upn.collector.FastCollector`, on the env's own batched

@@ -330,6 +330,8 @@ class PPOTrainer:
         iterations, num_envs, rollout_length = self.plan(int(steps))
         policy = self.policy(designs[0], keys[0])
         returns: list[list[float]] = [[] for _ in designs]
+        started: list[list[tuple[int, float]]] = [[] for _ in designs]  # (start step, return) per episode
+        starts = [[0] * num_envs for _ in designs]  # the step each sub-env's running episode started at
         env_design = torch.tensor(designs).repeat_interleave(num_envs, dim=0)
         worker = env = None
         try:
@@ -371,9 +373,10 @@ class PPOTrainer:
                 groups = data.view(k, num_envs, rollout_length)
                 finished = []
                 for j in range(k):
-                    finished_j = _finished_returns(groups[j])
-                    returns[j].extend(finished_j)
-                    finished.extend(finished_j)
+                    episodes_j = _finished_episodes(groups[j], starts[j], done_iterations * rollout_length)
+                    started[j].extend(episodes_j)
+                    returns[j].extend(r for _, r in episodes_j)
+                    finished.extend(r for _, r in episodes_j)
                 tick = time.perf_counter()
                 losses, skipped_now = update()
                 skipped += skipped_now
@@ -406,7 +409,11 @@ class PPOTrainer:
                 scored, eval_steps = self._evaluate(policy, design, cfg.eval_episodes)
                 used += eval_steps
             else:
-                scored = returns[j][-cfg.score_episodes:] or _running_returns(groups[j])
+                scored = []
+                if cfg.score == "train_started":
+                    scored = _with_room(started[j], iterations * rollout_length - self.max_episode_steps,
+                                        cfg.score_episodes)
+                scored = scored or returns[j][-cfg.score_episodes:] or _running_returns(groups[j])
             results.append(TrialResult(
                 score=float(sum(scored) / len(scored)),
                 steps=used,
@@ -614,11 +621,36 @@ class PPOTrainer:
         self.trials_run = state["trials_run"]
 
 
-def _finished_returns(data: TensorDictBase) -> list[float]:
-    """Returns of the episodes that ended in a collected batch, in time order."""
-    done = data["next", "done"].squeeze(-1).transpose(0, -1)  # [time, env]
-    episode_reward = data["next", "episode_reward"].squeeze(-1).transpose(0, -1)
-    return episode_reward[done].tolist()
+def _finished_episodes(data: TensorDictBase, starts: list[int], offset: int) -> list[tuple[int, float]]:
+    """``(start step, return)`` of the episodes that ended in a batch of shape ``[env, time]``, in time order.
+
+    Steps count from the trial's start; ``offset`` is the batch's first step and ``starts[e]`` the step sub-env
+    ``e``'s running episode started at, updated here as episodes end.
+    """
+    done = data["next", "done"].reshape(data.shape).transpose(0, 1)  # [time, env]
+    episode_reward = data["next", "episode_reward"].reshape(data.shape)
+    episodes = []
+    for t, e in done.nonzero().tolist():  # time-major: each sub-env's episodes in order
+        episodes.append((starts[e], float(episode_reward[e, t])))
+        starts[e] = offset + t + 1
+    return episodes
+
+
+def _with_room(episodes: list[tuple[int, float]], latest_start: int, n: int) -> list[float]:
+    """Returns of the ``n`` episodes that started last among those that started by ``latest_start`` (and of all
+    that started at the same step as the ``n``-th of them: ties are not broken by anything an episode did).
+
+    With ``latest_start`` an episode limit before the trial's end, each of these episodes finished whatever its
+    length, and which are chosen depends on when they started (on the episodes before them), not on how they went.
+    The last ``n`` episodes to *finish* are not so chosen: sub-envs reset together at a trial's start, so the
+    episodes that reach the time limit end together, and a trial that ends soon after such a burst is scored
+    mostly by its time-limit episodes (``benchmarks/results/score_bias.md``).
+    """
+    eligible = [(start, r) for start, r in episodes if start <= latest_start]
+    if not eligible:
+        return []
+    cut = sorted(start for start, _ in eligible)[-n:][0]
+    return [r for start, r in eligible if start >= cut]
 
 
 def _running_returns(data: TensorDictBase) -> list[float]:

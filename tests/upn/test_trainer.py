@@ -284,3 +284,51 @@ def test_init_scale_reaches_the_policy_and_bad_values_are_rejected():
     assert torch.allclose(scale, torch.full_like(scale, 0.25), rtol=0.05)
     with pytest.raises(ValueError, match=r"ppo.init_scale=0.01 is invalid: must be > 0.01"):
         PPOConfig(init_scale=0.01)
+
+
+def _batch(done, reward):
+    """A collected batch of shape [env, time] with the keys the score reads."""
+    from tensordict import TensorDict
+    done = torch.tensor(done, dtype=torch.bool).unsqueeze(-1)
+    reward = torch.tensor(reward, dtype=torch.float32).unsqueeze(-1)
+    return TensorDict({"next": {"done": done, "episode_reward": reward}}, batch_size=done.shape[:2])
+
+
+def test_finished_episodes_know_the_step_they_started_at_across_batches():
+    from ecode.upn.trainer import _finished_episodes
+    starts = [0, 0]
+    first = _finished_episodes(_batch([[0, 1, 0], [0, 0, 0]], [[1, 2, 1], [1, 2, 3]]), starts, offset=0)
+    assert first == [(0, 2.0)] and starts == [2, 0]
+    second = _finished_episodes(_batch([[1, 0, 1], [0, 1, 0]], [[5, 1, 7], [4, 9, 1]]), starts, offset=3)
+    # time order: env 0 ends at step 3 (started at 2), env 1 at step 4 (started at 0), env 0 at step 5 (at 4)
+    assert second == [(2, 5.0), (0, 9.0), (4, 7.0)] and starts == [6, 5]
+
+
+def test_train_started_scores_the_last_episodes_to_start_with_room_to_finish():
+    from ecode.upn.trainer import _with_room
+    episodes = [(0, 10.0), (0, 30.0), (0, 20.0), (40, 1.0), (55, 2.0), (61, 99.0)]
+    assert _with_room(episodes, latest_start=60, n=2) == [1.0, 2.0]  # 61 started too late to be sure to end
+    assert sorted(_with_room(episodes, latest_start=30, n=1)) == [10.0, 20.0, 30.0]  # ties all count
+    assert _with_room(episodes, latest_start=-1, n=3) == []
+
+
+def test_train_started_scores_other_episodes_only_when_some_had_room_to_finish():
+    # 4 envs x 250 steps: no episode has room for CartPole's 500-step limit, so both modes score alike
+    scores = []
+    for score in ("train", "train_started"):
+        torch.manual_seed(0)
+        scores.append(trainer(score=score).train((0.5,), steps=1000).score)
+    assert scores[0] == scores[1]
+    # 4 envs x 700 steps: the episodes that started by step 200 are scored, not the last ones to end
+    results = []
+    for score in ("train", "train_started"):
+        torch.manual_seed(0)
+        results.append(trainer(score=score, min_steps_per_env=600).train((0.5,), steps=4 * 700))
+    assert results[0].episodes == results[1].episodes  # the same training
+    assert results[1].episode_returns != results[0].episode_returns
+    assert results[1].score == pytest.approx(sum(results[1].episode_returns) / len(results[1].episode_returns))
+
+
+def test_bad_score_mode_names_the_choices():
+    with pytest.raises(ValueError, match="ppo.score='last' is invalid: choose from train, train_started, eval"):
+        PPOConfig(score="last")

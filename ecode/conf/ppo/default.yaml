@@ -13,7 +13,7 @@ critic_coeff: 0.5
 max_grad_norm: 0.5
 hidden_sizes: [64, 64, 64]
 init_scale: 1.0           # continuous actions: the TanhNormal's initial scale (std before the tanh)
-score: train              # train: mean of the trial's last score_episodes episodes | eval: deterministic episodes (counted in the budget)
+score: train              # train: mean of the trial's last score_episodes episodes to end | train_started: of the last to start with room to finish | eval: deterministic episodes (counted in the budget)
 score_episodes: 10
 eval_episodes: 10
 compile: false            # true | auto (shared UPN only): torch.compile the minibatch step; no gain on classic control

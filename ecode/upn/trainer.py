@@ -463,6 +463,7 @@ class PPOTrainer:
                                            wall_time_s=wall, failed=True, error=str(failure)))
                 continue
             later = retried.get(j)
+            # a cut-short trial is scored by its last episodes to end, whatever ppo.score says
             scored = (returns[j] + (later.episode_returns if later else []))[-self.config.score_episodes:]
             results.append(TrialResult(
                 score=float(sum(scored) / len(scored)) if scored else -math.inf,

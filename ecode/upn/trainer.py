@@ -329,8 +329,7 @@ class PPOTrainer:
         k = len(designs)
         iterations, num_envs, rollout_length = self.plan(int(steps))
         policy = self.policy(designs[0], keys[0])
-        returns: list[list[float]] = [[] for _ in designs]
-        started: list[list[tuple[int, float]]] = [[] for _ in designs]  # (start step, return) per episode
+        episodes: list[list[tuple[int, float]]] = [[] for _ in designs]  # (start step, return) of each that ended
         starts = [[0] * num_envs for _ in designs]  # the step each sub-env's running episode started at
         env_design = torch.tensor(designs).repeat_interleave(num_envs, dim=0)
         worker = env = None
@@ -342,7 +341,7 @@ class PPOTrainer:
             else:
                 env = self._make_env(env_design, k * num_envs, transforms=False)
         except DesignFailure as failure:
-            return self._recover(failure, designs, keys, steps, 0, num_envs, returns, start)
+            return self._recover(failure, designs, keys, steps, 0, num_envs, episodes, start)
         collector = None  # TorchRL's, which needs a shutdown
         if worker is not None:
             batches = self._overlapped(worker, policy, iterations)
@@ -374,8 +373,7 @@ class PPOTrainer:
                 finished = []
                 for j in range(k):
                     episodes_j = _finished_episodes(groups[j], starts[j], done_iterations * rollout_length)
-                    started[j].extend(episodes_j)
-                    returns[j].extend(r for _, r in episodes_j)
+                    episodes[j].extend(episodes_j)
                     finished.extend(r for _, r in episodes_j)
                 tick = time.perf_counter()
                 losses, skipped_now = update()
@@ -400,7 +398,7 @@ class PPOTrainer:
         if failure is not None:
             # The batch being collected is lost; count it in full against each trial.
             consumed = (done_iterations + 1) * num_envs * rollout_length
-            return self._recover(failure, designs, keys, steps, consumed, num_envs, returns, start)
+            return self._recover(failure, designs, keys, steps, consumed, num_envs, episodes, start)
         results = []
         trained = iterations * num_envs * rollout_length
         for j, design in enumerate(designs):
@@ -411,13 +409,14 @@ class PPOTrainer:
             else:
                 scored = []
                 if cfg.score == "train_started":
-                    scored = _with_room(started[j], iterations * rollout_length - self.max_episode_steps,
+                    scored = _with_room(episodes[j], iterations * rollout_length - self.max_episode_steps,
                                         cfg.score_episodes)
-                scored = scored or returns[j][-cfg.score_episodes:] or _running_returns(groups[j])
+                scored = (scored or [r for _, r in episodes[j][-cfg.score_episodes:]]
+                          or _running_returns(groups[j]))
             results.append(TrialResult(
                 score=float(sum(scored) / len(scored)),
                 steps=used,
-                episodes=len(returns[j]),
+                episodes=len(episodes[j]),
                 episode_returns=[float(r) for r in scored],
                 iterations=iterations,
                 num_envs=num_envs,
@@ -431,7 +430,7 @@ class PPOTrainer:
             result.wall_time_s = wall
         return results
 
-    def _recover(self, failure, designs, keys, steps, consumed, num_envs, returns, start) -> list[TrialResult]:
+    def _recover(self, failure, designs, keys, steps, consumed, num_envs, episodes, start) -> list[TrialResult]:
         """Results of a :meth:`train_many` call that a :class:`DesignFailure` cut short.
 
         The design that failed (known from the failing sub-env) is scored as a
@@ -458,17 +457,18 @@ class PPOTrainer:
         results = []
         for j in range(k):
             if j in failed:
-                results.append(TrialResult(score=-math.inf, steps=consumed, episodes=len(returns[j]),
+                results.append(TrialResult(score=-math.inf, steps=consumed, episodes=len(episodes[j]),
                                            episode_returns=[], iterations=0, num_envs=num_envs,
                                            wall_time_s=wall, failed=True, error=str(failure)))
                 continue
             later = retried.get(j)
             # a cut-short trial is scored by its last episodes to end, whatever ppo.score says
-            scored = (returns[j] + (later.episode_returns if later else []))[-self.config.score_episodes:]
+            returns = [r for _, r in episodes[j]] + (later.episode_returns if later else [])
+            scored = returns[-self.config.score_episodes:]
             results.append(TrialResult(
                 score=float(sum(scored) / len(scored)) if scored else -math.inf,
                 steps=consumed + (later.steps if later else 0),
-                episodes=len(returns[j]) + (later.episodes if later else 0),
+                episodes=len(episodes[j]) + (later.episodes if later else 0),
                 episode_returns=scored,
                 iterations=later.iterations if later else 0,
                 num_envs=num_envs,
@@ -629,10 +629,10 @@ def _finished_episodes(data: TensorDictBase, starts: list[int], offset: int) -> 
     ``e``'s running episode started at, updated here as episodes end.
     """
     done = data["next", "done"].reshape(data.shape).transpose(0, 1)  # [time, env]
-    episode_reward = data["next", "episode_reward"].reshape(data.shape)
+    returns = data["next", "episode_reward"].reshape(data.shape).transpose(0, 1)[done].tolist()
     episodes = []
-    for t, e in done.nonzero().tolist():  # time-major: each sub-env's episodes in order
-        episodes.append((starts[e], float(episode_reward[e, t])))
+    for (t, e), r in zip(done.nonzero().tolist(), returns):  # time-major: each sub-env's episodes in order
+        episodes.append((starts[e], r))
         starts[e] = offset + t + 1
     return episodes
 

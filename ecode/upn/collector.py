@@ -83,6 +83,12 @@ class FastCollector:
         rollout_length: steps of each sub-env per batch.
         iterations: batches to yield.
         reward_scale: factor applied to the learning reward.
+        first_cut: optional ``[num_envs]`` integers: sub-env ``e``'s first episode,
+            if still running after ``first_cut[e]`` steps, is truncated then
+            (``done`` and ``truncated`` set, ``terminated`` not) and the sub-env
+            reset; 0 means never. TorchRL has no transform for this (its
+            ``StepCounter`` cuts every episode at one limit), and a transform
+            would need TorchRL's ``Collector``.
 
     Examples:
         >>> from ecode.envs import make_env
@@ -94,12 +100,17 @@ class FastCollector:
         (2, torch.Size([4, 8]), torch.Size([4, 8, 1]))
     """
 
-    def __init__(self, env, actor, *, rollout_length: int, iterations: int, reward_scale: float = 1.0):
+    def __init__(self, env, actor, *, rollout_length: int, iterations: int, reward_scale: float = 1.0,
+                 first_cut: torch.Tensor | None = None):
         check_fast_collectable(env)
         self.env, self.base = env, env.base_env
         self.sampler = UPNSampler(actor)
         self.rollout_length, self.iterations = int(rollout_length), int(iterations)
         self.reward_scale = float(reward_scale)
+        n = env.batch_size[0]
+        if first_cut is not None and tuple(first_cut.shape) != (n,):
+            raise ValueError(f"first_cut has shape {list(first_cut.shape)}: it needs one step count per sub-env, [{n}]")
+        self.first_cut = None if first_cut is None or not first_cut.any() else first_cut.long().reshape(n, 1)
 
     def __iter__(self) -> Iterator[TensorDict]:
         env, base, sample = self.env, self.base, self.sampler
@@ -107,6 +118,7 @@ class FastCollector:
         first = env.reset()
         obs, design = first["observation"], first["design"]
         episode_reward = torch.zeros(n, 1)
+        cut, first_open, step = self.first_cut, torch.ones(n, 1, dtype=torch.bool), 0
         for _ in range(self.iterations):
             buffers: dict = {}  # key -> [n, steps, ...], allocated at the first step
             for t in range(steps):
@@ -114,6 +126,14 @@ class FastCollector:
                     action, log_prob = sample(obs, design)
                 out = base._step(TensorDict({"action": action}, batch_size=env.batch_size))
                 reward, done = out.get("reward"), out.get("done")
+                step += 1
+                if cut is not None:
+                    forced = first_open & (cut == step) & ~done
+                    if forced.any():
+                        done = done | forced
+                        out.set("done", done)
+                        out.set("truncated", out.get("truncated") | forced)
+                    first_open &= ~done
                 episode_reward = episode_reward + reward
                 row = {"observation": obs, "action": action, "action_log_prob": log_prob,
                        "episode_reward": episode_reward, "next_observation": out.get("observation"),

@@ -52,6 +52,16 @@ class PPOConfig:
     10 seeds; decoupled PPO did not recover them: ``hopper_overlap_decoupled.md``).
     Needs the fast collector.
 
+    ``stagger`` is the fraction of each design's sub-envs whose first episode
+    is cut short (truncated, so GAE bootstraps it) at a random age, uniform in
+    ``[1, time limit)``, drawn from torch's generator as the trial starts. The
+    sub-envs of a trial otherwise reset together, so in a trial of about one
+    episode per sub-env no batch after the first holds an episode's first
+    steps, and the policy can forget how to start: on Hopper, policies that
+    stood for the whole trial fell within 300 steps from a reset afterwards
+    (``benchmarks/results/stagger_probe/``). A cut episode is never scored.
+    Needs the fast collector.
+
     ``init_scale`` is the continuous policy's initial action noise: the
     TanhNormal's scale (std before the tanh) that an untrained network outputs.
     It sets the bias of the scale's softplus, so it is part of the network
@@ -85,6 +95,7 @@ class PPOConfig:
     collector: str = "auto"
     compile: bool | str = False
     overlap: bool = False
+    stagger: float = 0.0
 
     def __post_init__(self):
         for name in ("num_envs", "frames_per_batch", "epochs", "minibatch_size",
@@ -110,6 +121,11 @@ class PPOConfig:
             raise ValueError(f"ppo.overlap={self.overlap!r} is invalid: choose from true, false")
         if self.overlap and self.collector == "torchrl":
             raise ValueError("ppo.overlap=true collects with ecode's FastCollector in a second process: "
+                             "it needs ppo.collector=fast or auto, got torchrl")
+        if isinstance(self.stagger, bool) or not isinstance(self.stagger, (int, float)) or not 0 <= self.stagger <= 1:
+            raise ValueError(f"ppo.stagger={self.stagger!r} is invalid: must be a fraction of sub-envs in [0, 1]")
+        if self.stagger and self.collector == "torchrl":
+            raise ValueError(f"ppo.stagger={self.stagger} cuts episodes in ecode's FastCollector: "
                              "it needs ppo.collector=fast or auto, got torchrl")
         if not isinstance(self.compile, bool) and self.compile != "auto":
             raise ValueError(f"ppo.compile={self.compile!r} is invalid: choose from true, false, auto")

@@ -100,11 +100,12 @@ class CollectorProcess:
         return value
 
     def open(self, env_fn: Callable, env_kwargs: dict, actor: torch.nn.Module, *, rollout_length: int,
-             iterations: int, reward_scale: float = 1.0) -> None:
+             iterations: int, reward_scale: float = 1.0, first_cut: torch.Tensor | None = None) -> None:
         """Builds a trial's env and collector in the worker (and closes the last one's)."""
         try:
             self._send("open", (env_fn, env_kwargs, actor, {"rollout_length": rollout_length,
-                                                            "iterations": iterations, "reward_scale": reward_scale}))
+                                                            "iterations": iterations, "reward_scale": reward_scale,
+                                                            "first_cut": first_cut}))
         except (pickle.PicklingError, AttributeError, TypeError) as err:  # the env factory (ours pickle)
             raise ValueError(f"ppo.overlap=true builds each trial's env in a collector process, so the env "
                              f"factory must pickle (a functools.partial of a module-level function does): "

@@ -332,12 +332,15 @@ class PPOTrainer:
         episodes: list[list[tuple[int, float]]] = [[] for _ in designs]  # (start step, return) of each that ended
         starts = [[0] * num_envs for _ in designs]  # the step each sub-env's running episode started at
         env_design = torch.tensor(designs).repeat_interleave(num_envs, dim=0)
+        cuts = self._first_cuts(k, num_envs)
+        collect = {"rollout_length": rollout_length, "iterations": iterations, "reward_scale": cfg.reward_scale}
+        if cuts is not None:
+            collect["first_cut"] = cuts
         worker = env = None
         try:
             if cfg.overlap:  # the env lives in the collector process
                 worker = self._collector_process()
-                worker.open(self.env_fn, self._env_kwargs(env_design, k * num_envs), policy.actor,
-                            rollout_length=rollout_length, iterations=iterations, reward_scale=cfg.reward_scale)
+                worker.open(self.env_fn, self._env_kwargs(env_design, k * num_envs), policy.actor, **collect)
             else:
                 env = self._make_env(env_design, k * num_envs, transforms=False)
         except DesignFailure as failure:
@@ -347,8 +350,11 @@ class PPOTrainer:
             batches = self._overlapped(worker, policy, iterations)
         else:
             if cfg.collector == "fast" or (cfg.collector == "auto" and fast_collectable(env)):
-                source = FastCollector(env, policy.actor, rollout_length=rollout_length, iterations=iterations,
-                                       reward_scale=cfg.reward_scale)
+                source = FastCollector(env, policy.actor, **collect)
+            elif cuts is not None:
+                env.close()
+                raise ValueError(f"ppo.stagger={cfg.stagger} needs ecode's FastCollector, which cannot drive this "
+                                 f"env (see ecode.upn.collector.check_fast_collectable): set ppo.stagger=0")
             else:
                 self._add_transforms(env)
                 frames_per_batch = k * num_envs * rollout_length
@@ -372,7 +378,8 @@ class PPOTrainer:
                 groups = data.view(k, num_envs, rollout_length)
                 finished = []
                 for j in range(k):
-                    episodes_j = _finished_episodes(groups[j], starts[j], done_iterations * rollout_length)
+                    episodes_j = _finished_episodes(groups[j], starts[j], done_iterations * rollout_length,
+                                                    None if cuts is None else cuts[j * num_envs:(j + 1) * num_envs])
                     episodes[j].extend(episodes_j)
                     finished.extend(r for _, r in episodes_j)
                 tick = time.perf_counter()
@@ -429,6 +436,17 @@ class PPOTrainer:
         for result in results:
             result.wall_time_s = wall
         return results
+
+    def _first_cuts(self, k: int, num_envs: int) -> torch.Tensor | None:
+        """``ppo.stagger``'s cuts for ``k`` groups of ``num_envs`` sub-envs: the last ``floor(stagger * num_envs)``
+        of each group get an age in ``[1, time limit)``, drawn from torch's generator; the others 0 (never).
+        None when nothing is cut (and nothing drawn, so runs without it keep their numbers)."""
+        staggered = int(self.config.stagger * num_envs)
+        if staggered == 0 or self.max_episode_steps < 2:
+            return None
+        cuts = torch.zeros(k, num_envs, dtype=torch.long)
+        cuts[:, num_envs - staggered:] = torch.randint(1, self.max_episode_steps, (k, staggered))
+        return cuts.reshape(-1)
 
     def _recover(self, failure, designs, keys, steps, consumed, num_envs, episodes, start) -> list[TrialResult]:
         """Results of a :meth:`train_many` call that a :class:`DesignFailure` cut short.
@@ -622,18 +640,24 @@ class PPOTrainer:
         self.trials_run = state["trials_run"]
 
 
-def _finished_episodes(data: TensorDictBase, starts: list[int], offset: int) -> list[tuple[int, float]]:
+def _finished_episodes(data: TensorDictBase, starts: list[int], offset: int,
+                       cuts: torch.Tensor | None = None) -> list[tuple[int, float]]:
     """``(start step, return)`` of the episodes that ended in a batch of shape ``[env, time]``, in time order.
 
     Steps count from the trial's start; ``offset`` is the batch's first step and ``starts[e]`` the step sub-env
-    ``e``'s running episode started at, updated here as episodes end.
+    ``e``'s running episode started at, updated here as episodes end. A first episode that ended unterminated
+    after exactly ``cuts[e]`` steps was cut short (``ppo.stagger``) and is left out.
     """
     done = data["next", "done"].reshape(data.shape).transpose(0, 1)  # [time, env]
     returns = data["next", "episode_reward"].reshape(data.shape).transpose(0, 1)[done].tolist()
+    terminated = data["next", "terminated"].reshape(data.shape).transpose(0, 1)[done].tolist()
+    cuts = None if cuts is None else cuts.tolist()
     episodes = []
-    for (t, e), r in zip(done.nonzero().tolist(), returns):  # time-major: each sub-env's episodes in order
-        episodes.append((starts[e], r))
-        starts[e] = offset + t + 1
+    for (t, e), r, ended in zip(done.nonzero().tolist(), returns, terminated):  # time-major: in order
+        end = offset + t + 1
+        if not (cuts is not None and starts[e] == 0 and end == cuts[e] and not ended):
+            episodes.append((starts[e], r))
+        starts[e] = end
     return episodes
 
 

@@ -70,3 +70,35 @@ def test_fast_collector_rejects_unsupported_envs():
     actor = torch.nn.Linear(2, 2)
     with pytest.raises(ValueError, match="make_upn"):
         UPNSampler(actor)
+
+
+def _cut_batches(first_cut, num_envs=4):
+    env = make_env("cartpole", num_envs=num_envs, seed=3, max_episode_steps=25)
+    torch.manual_seed(0)
+    actor, _ = make_upn(env.observation_spec, env.action_spec)
+    torch.manual_seed(1)
+    batches = FastCollector(env, actor, rollout_length=10, iterations=3, first_cut=first_cut)
+    return torch.cat([b.select(*KEYS) for b in batches], dim=1)  # [env, 30 steps]
+
+
+def test_first_cut_truncates_only_the_first_episode_of_the_sub_envs_it_names():
+    data = _cut_batches(torch.tensor([0, 3, 5, 0]))
+    done, truncated, terminated = (data["next", key][..., 0] for key in ("done", "truncated", "terminated"))
+    for env, cut in ((1, 3), (2, 5)):
+        first_end = int(done[env].nonzero()[0])
+        assert first_end == cut - 1 and truncated[env, first_end] and not terminated[env, first_end]
+        # reset there: the next step starts a new episode, which runs to its own end
+        assert data["next", "episode_reward"][env, cut, 0] == data["next", "reward"][env, cut, 0]
+        later = done[env, cut:].nonzero().flatten() + cut
+        assert all(terminated[env, t] or t - first_end == 25 for t in later.tolist()[:1])
+    # no cut (0) or no first_cut at all: the same batches
+    plain = _cut_batches(None)
+    assert all(torch.equal(a, b) for a, b in zip(_cut_batches(torch.zeros(4, dtype=torch.long)).values(True, True),
+                                                  plain.values(True, True)))
+
+
+def test_first_cut_needs_one_count_per_sub_env():
+    env = make_env("cartpole", num_envs=4)
+    actor, _ = make_upn(env.observation_spec, env.action_spec)
+    with pytest.raises(ValueError, match=r"first_cut has shape \[3\]: it needs one step count per sub-env, \[4\]"):
+        FastCollector(env, actor, rollout_length=8, iterations=1, first_cut=torch.tensor([1, 2, 3]))

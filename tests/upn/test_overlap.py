@@ -163,3 +163,18 @@ def test_close_kills_a_worker_that_does_not_stop(monkeypatch):
     process.send_signal(signal.SIGSTOP)  # it cannot read the stop request
     worker.close()
     assert process.poll() is not None
+
+
+def test_overlap_passes_staggers_cuts_to_the_collector_process(monkeypatch):
+    seen = []
+    update = PPOTrainer._update
+    monkeypatch.setattr(PPOTrainer, "_update", lambda self, policy, data, shuffles=None: seen.append(
+        data.clone()) or update(self, policy, data, shuffles))
+    t = overlapped(functools.partial(make_env, "cartpole", max_episode_steps=25), stagger=1.0)
+    result = t.train((0.5,), steps=512)
+    t.close()
+    data = torch.cat(seen, dim=1)
+    done, terminated = data["next", "done"][..., 0], data["next", "terminated"][..., 0]
+    first_ends = [int(done[e].nonzero()[0]) for e in range(4)]
+    cuts = sum(not terminated[e, end] and end + 1 < 25 for e, end in enumerate(first_ends))
+    assert cuts >= 1 and result.episodes == int(done.sum()) - cuts

@@ -286,12 +286,14 @@ def test_init_scale_reaches_the_policy_and_bad_values_are_rejected():
         PPOConfig(init_scale=0.01)
 
 
-def _batch(done, reward):
+def _batch(done, reward, terminated=None):
     """A collected batch of shape [env, time] with the keys the score reads."""
     from tensordict import TensorDict
     done = torch.tensor(done, dtype=torch.bool).unsqueeze(-1)
     reward = torch.tensor(reward, dtype=torch.float32).unsqueeze(-1)
-    return TensorDict({"next": {"done": done, "episode_reward": reward}}, batch_size=done.shape[:2])
+    terminated = torch.zeros_like(done) if terminated is None else torch.tensor(terminated).bool().unsqueeze(-1)
+    return TensorDict({"next": {"done": done, "episode_reward": reward, "terminated": terminated}},
+                      batch_size=done.shape[:2])
 
 
 def test_finished_episodes_know_the_step_they_started_at_across_batches():
@@ -302,6 +304,45 @@ def test_finished_episodes_know_the_step_they_started_at_across_batches():
     second = _finished_episodes(_batch([[1, 0, 1], [0, 1, 0]], [[5, 1, 7], [4, 9, 1]]), starts, offset=3)
     # time order: env 0 ends at step 3 (started at 2), env 1 at step 4 (started at 0), env 0 at step 5 (at 4)
     assert second == [(2, 5.0), (0, 9.0), (4, 7.0)] and starts == [6, 5]
+
+
+def test_finished_episodes_leave_out_first_episodes_cut_short_by_stagger():
+    from ecode.upn.trainer import _finished_episodes
+    starts = [0, 0, 0]
+    cuts = torch.tensor([2, 2, 0])  # envs 0 and 1 cut after 2 steps; env 1 terminated then anyway
+    episodes = _finished_episodes(_batch([[0, 1, 0, 0, 1], [0, 1, 0, 0, 0], [0, 1, 0, 0, 0]],
+                                         [[1, 2, 1, 2, 3], [1, 2, 1, 1, 1], [1, 2, 1, 1, 1]],
+                                         terminated=[[0] * 5, [0, 1, 0, 0, 0], [0] * 5]), starts, 0, cuts)
+    # env 0's cut episode is left out, its second (same length, not its first) kept; env 2 had no cut
+    assert episodes == [(0, 2.0), (0, 2.0), (2, 3.0)] and starts == [5, 2, 2]
+
+
+def test_stagger_cuts_the_last_sub_envs_first_episodes_and_scores_without_them(monkeypatch):
+    seen, drawn = [], []
+    update, first_cuts = PPOTrainer._update, PPOTrainer._first_cuts
+    monkeypatch.setattr(PPOTrainer, "_update", lambda self, policy, data, shuffles=None: seen.append(
+        data.clone()) or update(self, policy, data, shuffles))
+    monkeypatch.setattr(PPOTrainer, "_first_cuts", lambda self, k, n: drawn.append(first_cuts(self, k, n)) or drawn[-1])
+    env_fn = functools.partial(make_env, "cartpole", max_episode_steps=25)
+    result = PPOTrainer(env_fn, PPOConfig(**{**TINY, "stagger": 0.5}), seed=0).train((0.5,), steps=512)
+    cuts = drawn[0].tolist()
+    assert cuts[:2] == [0, 0] and all(1 <= c < 25 for c in cuts[2:])  # the last half, at ages under the limit
+    data = torch.cat(seen, dim=1)
+    done, truncated = data["next", "done"][..., 0], data["next", "truncated"][..., 0]
+    first_ends = [int(done[e].nonzero()[0]) + 1 for e in range(4)]  # steps the first episode lasted
+    was_cut = [c > 0 and end == c and bool(truncated[e, end - 1]) for e, (c, end) in enumerate(zip(cuts, first_ends))]
+    assert all(end <= c for c, end in zip(cuts[2:], first_ends[2:]))  # ended by its cut at the latest
+    assert sum(was_cut) >= 1 and not any(was_cut[:2])
+    assert result.episodes == int(done.sum()) - sum(was_cut)  # the cut episodes are not counted, nor scored
+
+
+def test_stagger_must_be_a_fraction_and_needs_the_fast_collector():
+    for bad in (1.5, -0.1, True, "half"):
+        with pytest.raises(ValueError, match=f"ppo.stagger={bad!r} is invalid: must be a fraction of sub-envs"):
+            PPOConfig(stagger=bad)
+    with pytest.raises(ValueError, match="ppo.stagger=0.5 cuts episodes in ecode's FastCollector: it needs "
+                                         "ppo.collector=fast or auto, got torchrl"):
+        PPOConfig(stagger=0.5, collector="torchrl")
 
 
 def test_train_started_scores_the_last_episodes_to_start_with_room_to_finish():

@@ -19,3 +19,4 @@ eval_episodes: 10
 compile: false            # true | auto (shared UPN only): torch.compile the minibatch step; no gain on classic control
 collector: auto           # auto: fast where the env allows, else torchrl | fast (ecode.upn.collector.FastCollector) | torchrl (torchrl.collectors.Collector)
 overlap: false            # true: collect the next batch in a second process while this one updates (one update stale); needs a picklable env factory
+stagger: 0.0              # fraction of sub-envs whose first episode is cut at a random age, so resets spread over the trial (cut episodes are not scored)

@@ -60,6 +60,8 @@ class PPOConfig:
     steps, and the policy can forget how to start: on Hopper, policies that
     stood for the whole trial fell within 300 steps from a reset afterwards
     (``benchmarks/results/stagger_probe/``). A cut episode is never scored.
+    With ``overlap=True`` over 10 Hopper seeds, ``0.5`` raised the final return
+    to sequential PPO's (not significantly: ``hopper_stagger_10seeds.md``).
     Needs the fast collector.
 
     ``init_scale`` is the continuous policy's initial action noise: the

@@ -119,6 +119,7 @@ class FastCollector:
         obs, design = first["observation"], first["design"]
         episode_reward = torch.zeros(n, 1)
         cut, first_open, step = self.first_cut, torch.ones(n, 1, dtype=torch.bool), 0
+        cut_steps = set() if cut is None else set(cut[cut > 0].tolist())  # the only steps that need a look
         for _ in range(self.iterations):
             buffers: dict = {}  # key -> [n, steps, ...], allocated at the first step
             for t in range(steps):
@@ -127,13 +128,12 @@ class FastCollector:
                 out = base._step(TensorDict({"action": action}, batch_size=env.batch_size))
                 reward, done = out.get("reward"), out.get("done")
                 step += 1
-                if cut is not None:
+                if step in cut_steps:
                     forced = first_open & (cut == step) & ~done
                     if forced.any():
                         done = done | forced
                         out.set("done", done)
                         out.set("truncated", out.get("truncated") | forced)
-                    first_open &= ~done
                 episode_reward = episode_reward + reward
                 row = {"observation": obs, "action": action, "action_log_prob": log_prob,
                        "episode_reward": episode_reward, "next_observation": out.get("observation"),
@@ -145,6 +145,8 @@ class FastCollector:
                     buf[:, t] = value
                 obs = row["next_observation"]
                 if done.any():
+                    if cut_steps:
+                        first_open &= ~done
                     reset = base._reset(TensorDict({"_reset": done}, batch_size=env.batch_size))
                     obs = torch.where(done, reset.get("observation"), obs)
                     episode_reward = episode_reward.masked_fill(done, 0.0)

@@ -165,7 +165,7 @@ def test_close_kills_a_worker_that_does_not_stop(monkeypatch):
     assert process.poll() is not None
 
 
-def test_overlap_passes_staggers_cuts_to_the_collector_process(monkeypatch):
+def test_overlap_passes_stagger_cuts_to_the_collector_process(monkeypatch):
     seen = []
     update = PPOTrainer._update
     monkeypatch.setattr(PPOTrainer, "_update", lambda self, policy, data, shuffles=None: seen.append(

@@ -4,7 +4,7 @@ import math
 
 import pytest
 import torch
-from torchrl.envs import Transform
+from torchrl.envs import RewardSum, Transform
 
 from ecode.envs import make_env
 from ecode.envs.failure import DesignFailure
@@ -343,6 +343,18 @@ def test_stagger_must_be_a_fraction_and_needs_the_fast_collector():
     with pytest.raises(ValueError, match="ppo.stagger=0.5 cuts episodes in ecode's FastCollector: it needs "
                                          "ppo.collector=fast or auto, got torchrl"):
         PPOConfig(stagger=0.5, collector="torchrl")
+
+
+def test_stagger_on_an_env_the_fast_collector_cannot_drive_names_the_fix():
+    def with_reward_sum(**kwargs):
+        env = make_env("cartpole", **kwargs)
+        env.append_transform(RewardSum())
+        return env
+
+    t = PPOTrainer(with_reward_sum, PPOConfig(**{**TINY, "stagger": 0.5}), seed=0)
+    with pytest.raises(ValueError, match="ppo.stagger=0.5 needs ecode's FastCollector, which cannot drive this env "
+                                         r"\(see .*\): set ppo.stagger=0"):
+        t.train((0.5,), steps=512)
 
 
 def test_train_started_scores_the_last_episodes_to_start_with_room_to_finish():

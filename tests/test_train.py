@@ -4,6 +4,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from hydra import compose, initialize_config_dir
 
 from tests.cli import ROOT, TINY, cli
 
@@ -68,6 +69,12 @@ def test_budget_too_small_states_the_minimum(tmp_path):
     assert "budget.total_steps=500 is too small" in out.stderr
     assert "minimum is budget.total_steps=768" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("env,stagger", [("cartpole", 0.0), ("hopper", 0.5), ("walker2d", 0.0), ("humanoid", 0.0)])
+def test_hopper_staggers_its_sub_envs_first_episodes_by_default(env, stagger):
+    with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
+        assert compose("config", overrides=[f"env={env}"]).ppo.stagger == stagger
 
 
 def test_same_seed_same_search(tmp_path):

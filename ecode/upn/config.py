@@ -60,8 +60,9 @@ class PPOConfig:
     steps, and the policy can forget how to start: on Hopper, policies that
     stood for the whole trial fell within 300 steps from a reset afterwards
     (``benchmarks/results/stagger_probe/``). A cut episode is never scored.
-    With ``overlap=True`` over 10 Hopper seeds, ``0.5`` raised the final return
-    to sequential PPO's (not significantly: ``hopper_stagger_10seeds.md``).
+    Over 10 Hopper ECoDe seeds, ``0.5`` raised the final return of sequential
+    PPO from 1665.6 to 2390.8 (p = 0.07, ``hopper_stagger_sequential.md``) and
+    of ``overlap=True`` from 1404.4 to 1665.5 (``hopper_stagger_10seeds.md``).
     Needs the fast collector.
 
     ``init_scale`` is the continuous policy's initial action noise: the
@@ -128,7 +129,7 @@ class PPOConfig:
             raise ValueError(f"ppo.stagger={self.stagger!r} is invalid: must be a fraction of sub-envs in [0, 1]")
         if self.stagger and self.collector == "torchrl":
             raise ValueError(f"ppo.stagger={self.stagger} cuts episodes in ecode's FastCollector: "
-                             "it needs ppo.collector=fast or auto, got torchrl")
+                             "it needs ppo.collector=fast or auto, got torchrl (or set ppo.stagger=0)")
         if not isinstance(self.compile, bool) and self.compile != "auto":
             raise ValueError(f"ppo.compile={self.compile!r} is invalid: choose from true, false, auto")
         self.hidden_sizes = [int(h) for h in self.hidden_sizes]

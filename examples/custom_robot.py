@@ -13,6 +13,8 @@ import argparse
 import functools
 from pathlib import Path
 
+import torch
+
 from ecode.envs import make_env
 from ecode.envs.mujoco import register_robot
 from ecode.schedulers import ECoDe, steps_per_unit
@@ -40,6 +42,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--frames-per-batch", type=int, default=1024)
     parser.add_argument("--out", default="runs/custom_robot")
     args = parser.parse_args(argv)
+    torch.set_num_threads(1)   # small MLPs train fastest on one thread (PPOTrainer warns otherwise)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     robot_file = out / "long_legged_hopper.yaml"

@@ -90,8 +90,9 @@ MUJOCO = ["hopper", "walker2d", "ant", "ant_broken", "humanoid", "max_humanoid"]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("env", MUJOCO)
-@pytest.mark.parametrize("scheduler", ["random_search", "hyperband", "ecode"])
+# each env once, the schedulers in turn (each twice): building the env does not depend on the scheduler,
+# and a CLI run costs about 7 s, most of it imports
+@pytest.mark.parametrize("env,scheduler", list(zip(MUJOCO, ["random_search", "hyperband", "ecode"] * 2)))
 def test_cli_mujoco(tmp_path, env, scheduler):
     import mujoco
 

@@ -1,6 +1,7 @@
 import copy
 import functools
 import math
+import warnings
 
 import pytest
 import torch
@@ -99,6 +100,19 @@ def test_ppo_learns_cartpole():
         last = t.train((0.5,), steps=8192).score
     assert first < 60
     assert last > 100  # seeds 0-3 reached 124-334 (random play: about 20)
+
+
+def test_trainer_warns_when_torch_runs_more_than_one_thread():
+    threads = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        with pytest.warns(UserWarning, match=r"torch uses 2 intra-op threads.*torch.set_num_threads\(1\)"):
+            trainer()
+    finally:
+        torch.set_num_threads(threads)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # one thread (tests/conftest.py): no warning
+        trainer()
 
 
 def test_bad_policy_mode_is_rejected():

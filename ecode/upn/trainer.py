@@ -196,9 +196,9 @@ class PPOTrainer:
         if policy_mode not in POLICY_MODES:
             raise ValueError(f"policy_mode={policy_mode!r} is invalid: choose from {', '.join(POLICY_MODES)}")
         if torch.get_num_threads() > 1:
-            warnings.warn(f"torch uses {torch.get_num_threads()} intra-op threads: the UPN's small MLPs train fastest on "
-                          "one, and on a busy 2-core machine two ran PPO 36-47x slower (ecode's "
-                          "benchmarks/results/torch_threads_busy.md); call torch.set_num_threads(1) first, as "
+            warnings.warn(f"torch uses {torch.get_num_threads()} intra-op threads: the UPN's small MLPs gain little "
+                          "from more than one, and on a busy 2-core machine two ran PPO 36-47x slower (ecode's "
+                          "benchmarks/results/torch_threads*.md); call torch.set_num_threads(1) first, as "
                           "python -m ecode.train does by default (torch_threads=1)", stacklevel=2)
         self.env_fn = env_fn
         self.config = config or PPOConfig()

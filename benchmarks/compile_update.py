@@ -29,7 +29,7 @@ from pathlib import Path
 
 import torch
 
-from benchmarks.throughput import minibatch_steps, ppo_config
+from benchmarks.throughput import make_env_kwargs, minibatch_steps, ppo_config
 from ecode.envs import get_design_space, make_env
 from ecode.upn import PPOTrainer
 
@@ -48,8 +48,7 @@ def main() -> None:
     torch.set_num_threads(1)
     rows = []
     for env in args.envs:
-        kwargs = {} if env in ("cartpole", "acrobot") else {"backend": "batched", "nthread": 2}
-        env_fn = functools.partial(make_env, env, **kwargs)
+        env_fn = functools.partial(make_env, env, **make_env_kwargs(env, nthread=2))
         design = get_design_space(env).default
         base = ppo_config(env)
         trainers = {name: PPOTrainer(env_fn, dataclasses.replace(base, compile=name == "compiled"), seed=0)

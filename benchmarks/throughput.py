@@ -52,11 +52,22 @@ GYM_IDS = {"cartpole": "CartPole-v1", "acrobot": "Acrobot-v1", "hopper": "Hopper
            "ant": "Ant-v5", "humanoid": "Humanoid-v5"}
 
 
+CLASSIC_CONTROL = ("cartpole", "acrobot")  # torch-native envs: no MuJoCo backend, the classic-control PPO set
+
+
+def make_env_kwargs(env: str, backend: str = "batched", nthread: int = 1) -> dict:
+    """``make_env`` keyword arguments: the MuJoCo backend (with its physics threads if batched), none for
+    classic control."""
+    if env in CLASSIC_CONTROL:
+        return {}
+    return {"backend": backend, "nthread": nthread} if backend == "batched" else {"backend": backend}
+
+
 def ppo_config(env: str) -> PPOConfig:
     """The env's PPO settings, as `python -m ecode.train env=<env>` composes them."""
     conf = ROOT / "ecode" / "conf" / "ppo"
     merged = OmegaConf.create()
-    for name in ("default", "mujoco" if env not in ("cartpole", "acrobot") else None, env):
+    for name in ("default", "mujoco" if env not in CLASSIC_CONTROL else None, env):
         if name:
             part = OmegaConf.load(conf / f"{name}.yaml")
             part.pop("defaults", None)
@@ -240,10 +251,8 @@ def main() -> None:
     rows = []
     for env in args.envs:
         gym_id = GYM_IDS[env]
-        mujoco_env = env not in ("cartpole", "acrobot")
-        env_kwargs = {"backend": args.backend} if mujoco_env else {}
-        if mujoco_env and args.backend == "batched":
-            env_kwargs["nthread"] = args.nthread
+        mujoco_env = env not in CLASSIC_CONTROL
+        env_kwargs = make_env_kwargs(env, args.backend, args.nthread)
         cfg = ppo_config(env)
         row = {"env": env, "num_envs": cfg.num_envs,
                "backend": (f"{args.backend}, nthread {args.nthread}" if args.backend == "batched" else args.backend)

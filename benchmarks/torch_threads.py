@@ -23,7 +23,7 @@ from pathlib import Path
 
 import torch
 
-from benchmarks.throughput import ppo_config, ppo_rate
+from benchmarks.throughput import make_env_kwargs, ppo_config, ppo_rate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -41,7 +41,7 @@ def main() -> None:
     rows = []
     for env in args.envs:
         cfg = dataclasses.replace(ppo_config(env), compile=False, overlap=False)
-        kwargs = {} if env in ("cartpole", "acrobot") else {"backend": "batched", "nthread": 1}
+        kwargs = make_env_kwargs(env, nthread=1)
         best = {n: 0.0 for n in args.threads}
         for _ in range(args.repeats):
             for n in args.threads:

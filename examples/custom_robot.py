@@ -42,7 +42,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--frames-per-batch", type=int, default=1024)
     parser.add_argument("--out", default="runs/custom_robot")
     args = parser.parse_args(argv)
-    torch.set_num_threads(1)   # small MLPs train fastest on one thread (PPOTrainer warns otherwise)
+    torch.set_num_threads(1)   # small MLPs gain little from more, and lose much on a busy machine (PPOTrainer warns)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     robot_file = out / "long_legged_hopper.yaml"

@@ -35,7 +35,7 @@ def main(argv=None) -> dict[float, float]:
     parser.add_argument("--frames", type=int, default=20_000, help="env steps per design")
     parser.add_argument("--frames-per-batch", type=int, default=1000)
     args = parser.parse_args(argv)
-    torch.set_num_threads(1)   # small MLPs train fastest on one thread
+    torch.set_num_threads(1)   # small MLPs gain little from more, and lose much on a busy machine
     torch.manual_seed(0)
     space = DesignSpace.from_dict({"g": {"low": 5.0, "high": 15.0, "default": 10.0}}, name="gravity")
     probe = make(args.env_id, space, 10.0)

@@ -110,9 +110,10 @@ def test_trainer_warns_when_torch_runs_more_than_one_thread():
             trainer()
     finally:
         torch.set_num_threads(threads)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # one thread (tests/conftest.py): no warning
+    with warnings.catch_warnings(record=True) as caught:  # one thread (tests/conftest.py): no warning
+        warnings.simplefilter("always")
         trainer()
+    assert not [w for w in caught if "intra-op threads" in str(w.message)]
 
 
 def test_bad_policy_mode_is_rejected():

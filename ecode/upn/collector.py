@@ -19,7 +19,7 @@ seeds the batches are bit for bit those of the ``Collector`` path
 """
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import torch
 from tensordict import TensorDict
@@ -90,6 +90,11 @@ class FastCollector:
             ``StepCounter`` cuts every episode at one limit), and a transform
             would need TorchRL's ``Collector``.
 
+    ``before_step``, if set, is called with ``t`` before the policy acts at
+    rollout step ``t`` of each batch (read as each batch starts): the
+    ``ppo.overlap_refresh`` worker loads the running update's newer weights
+    into ``actor`` there.
+
     Examples:
         >>> from ecode.envs import make_env
         >>> from ecode.upn import make_upn
@@ -111,6 +116,7 @@ class FastCollector:
         if first_cut is not None and tuple(first_cut.shape) != (n,):
             raise ValueError(f"first_cut has shape {list(first_cut.shape)}: it needs one step count per sub-env, [{n}]")
         self.first_cut = None if first_cut is None or not first_cut.any() else first_cut.long().reshape(n, 1)
+        self.before_step: Callable[[int], None] | None = None
 
     def __iter__(self) -> Iterator[TensorDict]:
         env, base, sample = self.env, self.base, self.sampler
@@ -122,7 +128,10 @@ class FastCollector:
         cut_steps = set() if cut is None else set(cut[cut > 0].tolist())  # the only steps that need a look
         for _ in range(self.iterations):
             buffers: dict = {}  # key -> [n, steps, ...], allocated at the first step
+            before_step = self.before_step
             for t in range(steps):
+                if before_step is not None:
+                    before_step(t)
                 with torch.no_grad():
                     action, log_prob = sample(obs, design)
                 out = base._step(TensorDict({"action": action}, batch_size=env.batch_size))

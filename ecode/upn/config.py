@@ -50,7 +50,11 @@ class PPOConfig:
     corrects for it). Speed and returns: ``benchmarks/results/hopper_overlap_10seeds.md``
     (final returns lower than sequential PPO's on Hopper, not significantly over
     10 seeds; decoupled PPO did not recover them: ``hopper_overlap_decoupled.md``).
-    Needs the fast collector.
+    Needs the fast collector. ``overlap_refresh=True`` (with ``overlap``)
+    hands the collector the running update's weights after each epoch, each
+    due at a rollout step fixed in advance: batch ``j+1``'s later steps act
+    with weights up to ``(E-1)/E`` of update ``j`` newer, half an update's lag
+    on average instead of one; the collector waits for a refresh not yet made.
 
     ``stagger`` is the fraction of each design's sub-envs whose first episode
     is cut short (truncated, so GAE bootstraps it) at a random age, uniform in
@@ -98,6 +102,7 @@ class PPOConfig:
     collector: str = "auto"
     compile: bool | str = False
     overlap: bool = False
+    overlap_refresh: bool = False
     stagger: float = 0.0
 
     def __post_init__(self):
@@ -125,6 +130,11 @@ class PPOConfig:
         if self.overlap and self.collector == "torchrl":
             raise ValueError("ppo.overlap=true collects with ecode's FastCollector in a second process: "
                              "it needs ppo.collector=fast or auto, got torchrl")
+        if not isinstance(self.overlap_refresh, bool):
+            raise ValueError(f"ppo.overlap_refresh={self.overlap_refresh!r} is invalid: choose from true, false")
+        if self.overlap_refresh and not self.overlap:
+            raise ValueError("ppo.overlap_refresh=true refreshes the weights of ppo.overlap's collector process: "
+                             "it needs ppo.overlap=true")
         if isinstance(self.stagger, bool) or not isinstance(self.stagger, (int, float)) or not 0 <= self.stagger <= 1:
             raise ValueError(f"ppo.stagger={self.stagger!r} is invalid: must be a fraction of sub-envs in [0, 1]")
         if self.stagger and self.collector == "torchrl":

@@ -6,7 +6,10 @@ and each waits for the other. :class:`CollectorProcess` keeps a trial's env and
 a copy of the actor in a worker process, so that batch ``j+1`` is collected
 there while batch ``j``'s update runs here; batch ``j+1`` is collected with the
 weights from before update ``j`` (one update stale), and PPO's ratio against
-its logged log-probs corrects for that.
+its logged log-probs corrects for that. With ``ppo.overlap_refresh`` the
+worker takes update ``j``'s weights epoch by epoch as they are made, each at a
+rollout step fixed in advance (epoch ``e`` of ``E`` at step ``ceil(e*T/E)`` of
+``T``), so on average the batch lags half an update.
 
 Why a process and not a thread, nor TorchRL's collectors: in a prototype (not
 kept, so not a committed measurement) a collection thread beside the update
@@ -26,7 +29,7 @@ import socket
 import subprocess
 import sys
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
@@ -76,6 +79,7 @@ class CollectorProcess:
         child.close()
         self._conn = Connection(parent.detach())
         self._pending = False
+        self._owed = 0  # refreshes the pending batch still waits for (ppo.overlap_refresh)
         self._finalizer = weakref.finalize(self, _stop, self._conn, self._process)
 
     def _send(self, kind: str, args: Any = None) -> None:
@@ -89,6 +93,9 @@ class CollectorProcess:
         """The pending request's value; raises what the worker raised."""
         if not self._pending:
             raise RuntimeError("CollectorProcess: no request is pending")
+        if self._owed:  # the worker would wait for them, and this process for the worker
+            raise RuntimeError(f"CollectorProcess: the pending batch still waits for {self._owed} refresh(es): "
+                               "send them with refresh(), or call settle()")
         try:
             status, value = pickle.loads(self._conn.recv_bytes())
         except EOFError:
@@ -112,12 +119,28 @@ class CollectorProcess:
                              f"{env_fn!r} does not ({err})") from None
         self.result()
 
-    def submit(self, weights: dict, rng: torch.Tensor) -> None:
-        """Starts collecting the next batch with the actor's ``weights``, from torch generator state ``rng``."""
-        self._send("collect", (weights, rng))
+    def submit(self, weights: dict, rng: torch.Tensor, refresh_steps: Sequence[int] = ()) -> None:
+        """Starts collecting the next batch with the actor's ``weights``, from torch generator state ``rng``.
+
+        With ``refresh_steps`` (rollout steps, ascending), the worker waits at each for the next weights sent
+        with :meth:`refresh` and acts with them from that step on (``ppo.overlap_refresh``).
+        """
+        self._send("collect", (weights, rng, [int(t) for t in refresh_steps]))
+        self._owed = len(refresh_steps)
+
+    def refresh(self, weights: dict) -> None:
+        """Sends the pending batch its next due weights (see :meth:`submit`); does not wait."""
+        if not self._owed:
+            raise RuntimeError("CollectorProcess: the pending batch waits for no refresh")
+        self._conn.send_bytes(pickle.dumps(("weights", weights)))
+        self._owed -= 1
 
     def settle(self) -> None:
-        """Waits out a pending request, dropping its result or error (after the trial was cut short)."""
+        """Waits out a pending request, dropping its result or error (after the trial was cut short); a batch
+        still owed refreshes is told to finish without them."""
+        if self._owed:
+            self._conn.send_bytes(pickle.dumps(("abort", None)))
+            self._owed = 0
         if self._pending:
             try:
                 self.result()

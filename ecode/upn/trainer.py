@@ -353,7 +353,7 @@ class PPOTrainer:
             return self._recover(failure, designs, keys, steps, 0, num_envs, episodes, start)
         collector = None  # TorchRL's, which needs a shutdown
         if worker is not None:
-            batches = self._overlapped(worker, policy, iterations)
+            batches = self._overlapped(worker, policy, iterations, rollout_length)
         else:
             if cfg.collector == "fast" or (cfg.collector == "auto" and fast_collectable(env)):
                 source = FastCollector(env, policy.actor, **collect)
@@ -502,31 +502,52 @@ class PPOTrainer:
             ))
         return results
 
-    def _overlapped(self, worker: CollectorProcess, policy: _Policy,
-                    iterations: int) -> Iterator[tuple[TensorDictBase, Callable[[], dict[str, float]]]]:
+    def _overlapped(self, worker: CollectorProcess, policy: _Policy, iterations: int,
+                    rollout_length: int) -> Iterator[tuple[TensorDictBase, Callable[[], dict[str, float]]]]:
         """Yields each batch from ``worker`` with the call that runs its PPO update (``ppo.overlap``).
 
         Batch ``j+1`` is asked for before update ``j`` runs, with the weights
         from before it (those that collected batch ``j``'s successor in
         sequential PPO are one update newer) and with torch's generator state
         after update ``j``'s shuffles; both processes go on from that state, and
-        this one continues from where the collection left it. So the numbers
-        depend on the seed alone, not on which process finishes first.
+        this one continues from where the collection left it. With
+        ``ppo.overlap_refresh`` update ``j`` also sends the weights after each
+        of its epochs, due at the rollout steps :meth:`_refresh_steps` fixes.
+        So the numbers depend on the seed alone, not on which process finishes
+        first.
         """
+        due = self._refresh_steps(rollout_length) if self.config.overlap_refresh else {}
+        after_epoch = functools.partial(self._refresh, worker, policy, due) if due else None
         worker.submit(policy.actor.state_dict(), torch.get_rng_state())
         for j in range(iterations):
             data, rng = worker.result()
             torch.set_rng_state(rng)
             shuffles = [torch.randperm(data.numel()) for _ in range(self.config.epochs)]
-            if j + 1 < iterations:
-                worker.submit(policy.actor.state_dict(), torch.get_rng_state())
-            yield data, functools.partial(self._update, policy, data, shuffles)
+            last = j + 1 == iterations
+            if not last:
+                worker.submit(policy.actor.state_dict(), torch.get_rng_state(), list(due.values()))
+            yield data, functools.partial(self._update, policy, data, shuffles,
+                                          after_epoch=None if last else after_epoch)
 
-    def _update(self, policy: _Policy, data: TensorDictBase,
-                shuffles: Sequence[torch.Tensor] | None = None) -> tuple[dict[str, float], int]:
+    def _refresh_steps(self, rollout_length: int) -> dict[int, int]:
+        """``ppo.overlap_refresh``'s schedule: ``{epoch e: rollout step}``, the weights after ``e`` of the update's
+        ``E`` epochs acting from step ``ceil(e * T / E)`` of the next batch's ``T`` (the epochs whose step falls
+        inside the rollout)."""
+        epochs = self.config.epochs
+        steps = {e: -(-e * rollout_length // epochs) for e in range(1, epochs)}
+        return {e: t for e, t in steps.items() if t < rollout_length}
+
+    @staticmethod
+    def _refresh(worker: CollectorProcess, policy: _Policy, due: dict[int, int], epoch: int) -> None:
+        if epoch in due:
+            worker.refresh(policy.actor.state_dict())
+
+    def _update(self, policy: _Policy, data: TensorDictBase, shuffles: Sequence[torch.Tensor] | None = None,
+                after_epoch: Callable[[int], None] | None = None) -> tuple[dict[str, float], int]:
         """GAE, then ``ppo.epochs`` PPO epochs over ``data``, each on one shuffle: ``shuffles[epoch]``, or
         drawn as the epoch starts (after the last epoch's steps: the first compiled step draws from the
         generator too, and this order keeps the numbers of runs made before ``ppo.overlap`` existed).
+        ``after_epoch(e)`` is called after each epoch ``e = 1 .. epochs - 1``.
         Returns the last minibatch's loss terms and how many minibatch steps were skipped (``_Policy.step``)."""
         cfg = self.config
         with torch.no_grad():
@@ -542,6 +563,8 @@ class PPOTrainer:
             for lo in range(0, n, minibatch):
                 losses, taken = policy.step(shuffled[lo:lo + minibatch])
                 skipped += not taken
+            if after_epoch is not None and epoch + 1 < cfg.epochs:
+                after_epoch(epoch + 1)
         if not all(bool(torch.isfinite(p).all()) for p in policy.params):
             raise FloatingPointError(
                 "PPO diverged: the policy's weights are no longer finite after an update; lower ppo.lr or "

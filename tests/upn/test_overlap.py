@@ -1,4 +1,5 @@
-"""ppo.overlap: collection in a second process, one update behind the learner."""
+"""ppo.overlap: collection in a second process, one update behind the learner (or, with ppo.overlap_refresh,
+refreshed epoch by epoch)."""
 import copy
 import functools
 import math
@@ -49,9 +50,9 @@ def test_each_batch_is_collected_by_the_weights_from_before_the_last_update(monk
     seen = []  # (the actor's weights as the update starts, the batch)
     update = PPOTrainer._update
 
-    def recording(self, policy, data, shuffles=None):
+    def recording(self, policy, data, *args, **kwargs):
         seen.append((copy.deepcopy(policy.actor.state_dict()), data.clone()))
-        return update(self, policy, data, shuffles)
+        return update(self, policy, data, *args, **kwargs)
 
     monkeypatch.setattr(PPOTrainer, "_update", recording)
     t = overlapped()
@@ -136,6 +137,8 @@ def test_an_env_the_fast_collector_cannot_drive_names_the_overlap_setting():
 
 @pytest.mark.parametrize(("overrides", "match"), [
     ({"overlap": "yes"}, "ppo.overlap='yes' is invalid"),
+    ({"overlap": True, "overlap_refresh": 1}, "ppo.overlap_refresh=1 is invalid: choose from true, false"),
+    ({"overlap_refresh": True}, "ppo.overlap_refresh=true .* needs ppo.overlap=true"),
     ({"overlap": True, "collector": "torchrl"}, "ppo.overlap=true .* got torchrl"),
 ])
 def test_bad_overlap_settings_are_rejected(overrides, match):
@@ -168,8 +171,8 @@ def test_close_kills_a_worker_that_does_not_stop(monkeypatch):
 def test_overlap_passes_stagger_cuts_to_the_collector_process(monkeypatch):
     seen = []
     update = PPOTrainer._update
-    monkeypatch.setattr(PPOTrainer, "_update", lambda self, policy, data, shuffles=None: seen.append(
-        data.clone()) or update(self, policy, data, shuffles))
+    monkeypatch.setattr(PPOTrainer, "_update", lambda self, policy, data, *args, **kwargs: seen.append(
+        data.clone()) or update(self, policy, data, *args, **kwargs))
     t = overlapped(functools.partial(make_env, "cartpole", max_episode_steps=25), stagger=1.0)
     result = t.train((0.5,), steps=512)
     t.close()
@@ -178,3 +181,87 @@ def test_overlap_passes_stagger_cuts_to_the_collector_process(monkeypatch):
     first_ends = [int(done[e].nonzero()[0]) for e in range(4)]
     cuts = sum(not terminated[e, end] and end + 1 < 25 for e, end in enumerate(first_ends))
     assert cuts >= 1 and result.episodes == int(done.sum()) - cuts
+
+
+def test_refresh_steps_spread_the_epochs_over_the_rollout():
+    t = overlapped(epochs=4)
+    assert t._refresh_steps(32) == {1: 8, 2: 16, 3: 24}
+    assert t._refresh_steps(30) == {1: 8, 2: 15, 3: 23}  # ceil(e * T / E)
+    assert t._refresh_steps(2) == {1: 1, 2: 1}  # epoch 3's step would be past the rollout: not sent
+    t.close()
+
+
+def test_with_refresh_each_step_is_collected_by_the_weights_its_schedule_names(monkeypatch):
+    seen = []  # (the actor's weights after each epoch of the update, from before it on; the batch)
+    update = PPOTrainer._update
+
+    def recording(self, policy, data, shuffles=None, after_epoch=None):
+        weights = [copy.deepcopy(policy.actor.state_dict())]
+
+        def snapshot(epoch):
+            weights.append(copy.deepcopy(policy.actor.state_dict()))
+            if after_epoch is not None:
+                after_epoch(epoch)
+
+        out = update(self, policy, data, shuffles, after_epoch=snapshot)
+        seen.append((weights, data.clone()))
+        return out
+
+    monkeypatch.setattr(PPOTrainer, "_update", recording)
+    t = overlapped(epochs=4, overlap_refresh=True)  # 4 sub-envs x 32 steps: epochs 1-3 due at steps 8, 16, 24
+    t.train((0.5,), steps=512)
+    t.close()
+    assert len(seen) == 4
+    actor = copy.deepcopy(t.policy((0.5,)).actor)
+
+    def log_prob(weights, data):
+        actor.load_state_dict(weights)
+        with torch.no_grad():
+            return actor.get_dist(data).log_prob(data["action"])
+
+    assert seen[0][1].shape == (4, 32)
+    torch.testing.assert_close(log_prob(seen[0][0][0], seen[0][1]), seen[0][1]["action_log_prob"])  # no update ran
+    for j in range(1, 4):
+        weights, data = seen[j - 1][0], seen[j][1]  # batch j was collected during update j-1
+        for e, lo in enumerate((0, 8, 16, 24)):
+            part = data[:, lo:lo + 8]
+            torch.testing.assert_close(log_prob(weights[e], part), part["action_log_prob"])
+            others = [w for i, w in enumerate(weights) if i != e]
+            assert not any(torch.allclose(log_prob(w, part), part["action_log_prob"]) for w in others)
+
+
+def test_refreshed_runs_repeat_exactly_and_differ_from_one_update_stale_ones():
+    results = []
+    for refresh in (True, True, False):
+        t = overlapped(overlap_refresh=refresh)
+        torch.manual_seed(0)
+        scores = [t.train((0.5,), steps=512).score, t.train((1.5,), steps=384).score]
+        results.append((scores, t.weights()["actor"]))
+        t.close()
+    (first, w1), (again, w2), (stale, w3) = results
+    assert first == again
+    assert all(torch.equal(w1[k], w2[k]) for k in w1)
+    assert not all(torch.equal(w1[k], w3[k]) for k in w1)
+
+
+def test_a_batch_owed_refreshes_is_not_waited_for_and_settles_with_an_abort():
+    env_fn = CARTPOLE
+    probe = env_fn(num_envs=1)
+    from ecode.upn import make_upn
+    actor, _ = make_upn(probe.observation_spec, probe.action_spec)
+    worker = CollectorProcess()
+    worker.open(env_fn, {"num_envs": 4, "seed": 0}, actor, rollout_length=8, iterations=3)
+    worker.submit(actor.state_dict(), torch.get_rng_state(), [2, 4])
+    with pytest.raises(RuntimeError, match="still waits for 2 refresh"):
+        worker.result()
+    worker.refresh(actor.state_dict())
+    worker.settle()  # the worker waits at step 4 until the abort; settle returns once the batch is done
+    worker.submit(actor.state_dict(), torch.get_rng_state())  # the next request starts clean
+    batch, _ = worker.result()
+    assert batch.shape == (4, 8)
+    with pytest.raises(RuntimeError, match="waits for no refresh"):
+        worker.refresh(actor.state_dict())
+    worker.submit(actor.state_dict(), torch.get_rng_state(), [2])  # closed while it waits for a refresh:
+    process = worker._process
+    worker.close()
+    assert process.returncode == 0  # it read the stop request where the refresh was due, not killed

@@ -19,4 +19,5 @@ eval_episodes: 10
 compile: false            # true | auto (shared UPN only): torch.compile the minibatch step; no gain on classic control
 collector: auto           # auto: fast where the env allows, else torchrl | fast (ecode.upn.collector.FastCollector) | torchrl (torchrl.collectors.Collector)
 overlap: false            # true: collect the next batch in a second process while this one updates (one update stale); needs a picklable env factory
+overlap_refresh: false    # true (with overlap): the collector takes the running update's weights after each epoch (half an update stale on average)
 stagger: 0.0              # fraction of sub-envs whose first episode is cut at a random age, so resets spread over the trial (cut episodes are not scored)

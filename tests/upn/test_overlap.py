@@ -10,7 +10,7 @@ from torchrl.envs import StepCounter
 
 from ecode.envs import make_env
 from ecode.envs.failure import DesignFailure
-from ecode.upn import PPOConfig, PPOTrainer
+from ecode.upn import PPOConfig, PPOTrainer, make_upn
 from ecode.upn.overlap import CollectorProcess
 
 TINY = dict(num_envs=4, frames_per_batch=128, min_steps_per_env=64, minibatch_size=64, epochs=2)
@@ -73,15 +73,19 @@ def test_each_batch_is_collected_by_the_weights_from_before_the_last_update(monk
             assert not torch.allclose(log_prob(own, data), data["action_log_prob"])
 
 
-def test_overlapped_runs_repeat_exactly_and_differ_from_sequential_ones():
+@pytest.mark.parametrize(("setting", "other"), [
+    ({"overlap": True}, {"overlap": False}),  # against sequential PPO
+    ({"overlap": True, "overlap_refresh": True}, {"overlap": True}),  # against one update stale
+])
+def test_overlapped_runs_repeat_exactly_and_differ_from_others(setting, other):
     results = []
-    for overlap in (True, True, False):
-        t = PPOTrainer(CARTPOLE, PPOConfig(**TINY, overlap=overlap), seed=0)
+    for overrides in (setting, setting, other):
+        t = PPOTrainer(CARTPOLE, PPOConfig(**TINY, **overrides), seed=0)
         torch.manual_seed(0)
         scores = [t.train((0.5,), steps=512).score, t.train((1.5,), steps=384).score]
         results.append((scores, t.weights()["actor"]))
         t.close()
-    (first, w1), (again, w2), (sequential, w3) = results
+    (first, w1), (again, w2), (_, w3) = results
     assert first == again
     assert all(torch.equal(w1[k], w2[k]) for k in w1)
     assert not all(torch.equal(w1[k], w3[k]) for k in w1)
@@ -230,27 +234,11 @@ def test_with_refresh_each_step_is_collected_by_the_weights_its_schedule_names(m
             assert not any(torch.allclose(log_prob(w, part), part["action_log_prob"]) for w in others)
 
 
-def test_refreshed_runs_repeat_exactly_and_differ_from_one_update_stale_ones():
-    results = []
-    for refresh in (True, True, False):
-        t = overlapped(overlap_refresh=refresh)
-        torch.manual_seed(0)
-        scores = [t.train((0.5,), steps=512).score, t.train((1.5,), steps=384).score]
-        results.append((scores, t.weights()["actor"]))
-        t.close()
-    (first, w1), (again, w2), (stale, w3) = results
-    assert first == again
-    assert all(torch.equal(w1[k], w2[k]) for k in w1)
-    assert not all(torch.equal(w1[k], w3[k]) for k in w1)
-
-
 def test_a_batch_owed_refreshes_is_not_waited_for_and_settles_with_an_abort():
-    env_fn = CARTPOLE
-    probe = env_fn(num_envs=1)
-    from ecode.upn import make_upn
+    probe = CARTPOLE(num_envs=1)
     actor, _ = make_upn(probe.observation_spec, probe.action_spec)
     worker = CollectorProcess()
-    worker.open(env_fn, {"num_envs": 4, "seed": 0}, actor, rollout_length=8, iterations=3)
+    worker.open(CARTPOLE, {"num_envs": 4, "seed": 0}, actor, rollout_length=8, iterations=3)
     worker.submit(actor.state_dict(), torch.get_rng_state(), [2, 4])
     with pytest.raises(RuntimeError, match="still waits for 2 refresh"):
         worker.result()

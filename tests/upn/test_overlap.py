@@ -46,6 +46,13 @@ def uncompilable_long_poles(design=None, **kwargs):
     return make_env("cartpole", design=design, **kwargs)
 
 
+def log_prob_under(actor, weights, data):
+    """The log-probability of ``data``'s actions under ``actor`` with ``weights`` loaded."""
+    actor.load_state_dict(weights)
+    with torch.no_grad():
+        return actor.get_dist(data).log_prob(data["action"])
+
+
 def test_each_batch_is_collected_by_the_weights_from_before_the_last_update(monkeypatch):
     seen = []  # (the actor's weights as the update starts, the batch)
     update = PPOTrainer._update
@@ -59,12 +66,7 @@ def test_each_batch_is_collected_by_the_weights_from_before_the_last_update(monk
     t.train((0.5,), steps=512)
     t.close()
     assert len(seen) == 4
-    actor = copy.deepcopy(t.policy((0.5,)).actor)
-
-    def log_prob(weights, data):
-        actor.load_state_dict(weights)
-        with torch.no_grad():
-            return actor.get_dist(data).log_prob(data["action"])
+    log_prob = functools.partial(log_prob_under, copy.deepcopy(t.policy((0.5,)).actor))
 
     for j, (own, data) in enumerate(seen):
         collector = seen[max(j - 1, 0)][0]  # batch 0 and 1: the trial's first weights; then one update behind
@@ -216,12 +218,7 @@ def test_with_refresh_each_step_is_collected_by_the_weights_its_schedule_names(m
     t.train((0.5,), steps=512)
     t.close()
     assert len(seen) == 4
-    actor = copy.deepcopy(t.policy((0.5,)).actor)
-
-    def log_prob(weights, data):
-        actor.load_state_dict(weights)
-        with torch.no_grad():
-            return actor.get_dist(data).log_prob(data["action"])
+    log_prob = functools.partial(log_prob_under, copy.deepcopy(t.policy((0.5,)).actor))
 
     assert seen[0][1].shape == (4, 32)
     torch.testing.assert_close(log_prob(seen[0][0][0], seen[0][1]), seen[0][1]["action_log_prob"])  # no update ran

@@ -19,6 +19,7 @@ from multiprocessing.connection import Connection
 import torch
 
 from ecode.upn.collector import FastCollector, check_fast_collectable
+from ecode.upn.overlap import load_flat_parameters
 
 
 def serve(conn: Connection) -> None:
@@ -84,9 +85,9 @@ class Refresh:
         for _ in range(self.due.pop(t, 0)):
             weights = self._receive()
             if weights is not None:
-                self.actor.load_state_dict(weights)
+                load_flat_parameters(self.actor, weights)
 
-    def _receive(self) -> dict | None:
+    def _receive(self) -> bytes | None:
         if not self.left:
             return None
         kind, weights = pickle.loads(self.conn.recv_bytes())

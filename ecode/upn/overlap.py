@@ -36,9 +36,10 @@ from typing import Any
 
 import torch
 
-__all__ = ["CollectorProcess"]
+__all__ = ["CollectorProcess", "flat_parameters", "load_flat_parameters"]
 
 STOP_TIMEOUT_S = 5.0  # how long close() waits for the worker to stop before it kills it
+SEND_BUFFER_BYTES = 4 << 20  # the socket's send buffer (the kernel caps it at net.core.wmem_max)
 
 
 class CollectorProcess:
@@ -72,6 +73,9 @@ class CollectorProcess:
         # A fresh interpreter (not multiprocessing's fork, which would copy this process's torch and
         # compile state, nor its spawn, which re-runs a script's unguarded __main__), on a socket pair.
         parent, child = socket.socketpair()
+        # Room for a whole update's refreshes (ppo.overlap_refresh), so that sending one never waits for the
+        # worker to read the last (Linux's default, 208 KiB, holds 5 of Hopper's 38 KiB).
+        parent.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER_BYTES)
         root = str(Path(__file__).resolve().parents[2])  # so that the worker imports this ecode
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
         self._process = subprocess.Popen([sys.executable, "-m", "ecode.upn._collector_worker", str(child.fileno())],
@@ -128,11 +132,15 @@ class CollectorProcess:
         self._send("collect", (weights, rng, [int(t) for t in refresh_steps]))
         self._owed = len(refresh_steps)
 
-    def refresh(self, weights: dict) -> None:
-        """Sends the pending batch its next due weights (see :meth:`submit`); does not wait."""
+    def refresh(self, actor: torch.nn.Module) -> None:
+        """Sends the pending batch its next due weights, ``actor``'s parameters (see :meth:`submit`); does not wait.
+
+        Only the parameters go, as one flat buffer: an update changes no buffer (the observation statistics
+        are updated after it), and on Hopper a pickled state dict cost 1.17 ms a refresh to send and load,
+        against 0.09 ms for this (nine refreshes per update)."""
         if not self._owed:
             raise RuntimeError("CollectorProcess: the pending batch waits for no refresh")
-        self._conn.send_bytes(pickle.dumps(("weights", weights)))
+        self._conn.send_bytes(pickle.dumps(("weights", flat_parameters(actor))))
         self._owed -= 1
 
     def settle(self) -> None:
@@ -156,6 +164,25 @@ class CollectorProcess:
     def close(self) -> None:
         """Stops the worker process."""
         self._finalizer()
+
+
+def flat_parameters(module: torch.nn.Module) -> bytes:
+    """``module``'s parameters, in order, as one buffer of their common dtype (see :func:`load_flat_parameters`)."""
+    params = [p.detach().reshape(-1) for p in module.parameters()]
+    dtypes = {p.dtype for p in params}
+    if len(dtypes) != 1:
+        raise ValueError(f"ppo.overlap_refresh sends the actor's parameters as one buffer, so they must share "
+                         f"one dtype: they have {sorted(map(str, dtypes))}")
+    return torch.cat(params).numpy().tobytes()
+
+
+def load_flat_parameters(module: torch.nn.Module, data: bytes) -> None:
+    """Copies :func:`flat_parameters`' buffer into ``module``'s parameters (a module of the same structure)."""
+    params = list(module.parameters())
+    flat = torch.frombuffer(bytearray(data), dtype=params[0].dtype)
+    with torch.no_grad():
+        for p, chunk in zip(params, flat.split([p.numel() for p in params]), strict=True):
+            p.copy_(chunk.view_as(p))
 
 
 def _stop(conn, process) -> None:

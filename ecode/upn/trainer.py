@@ -540,7 +540,7 @@ class PPOTrainer:
     @staticmethod
     def _refresh(worker: CollectorProcess, policy: _Policy, due: dict[int, int], epoch: int) -> None:
         if epoch in due:
-            worker.refresh(policy.actor.state_dict())
+            worker.refresh(policy.actor)
 
     def _update(self, policy: _Policy, data: TensorDictBase, shuffles: Sequence[torch.Tensor] | None = None,
                 after_epoch: Callable[[int], None] | None = None) -> tuple[dict[str, float], int]:

@@ -11,7 +11,7 @@ from torchrl.envs import StepCounter
 from ecode.envs import make_env
 from ecode.envs.failure import DesignFailure
 from ecode.upn import PPOConfig, PPOTrainer, make_upn
-from ecode.upn.overlap import CollectorProcess
+from ecode.upn.overlap import CollectorProcess, flat_parameters, load_flat_parameters
 
 TINY = dict(num_envs=4, frames_per_batch=128, min_steps_per_env=64, minibatch_size=64, epochs=2)
 CARTPOLE = functools.partial(make_env, "cartpole")
@@ -197,7 +197,8 @@ def test_refresh_steps_spread_the_epochs_over_the_rollout():
     t.close()
 
 
-def test_with_refresh_each_step_is_collected_by_the_weights_its_schedule_names(monkeypatch):
+@pytest.mark.parametrize("normalize", [False, True])  # the refreshes send parameters only, never the statistics
+def test_with_refresh_each_step_is_collected_by_the_weights_its_schedule_names(monkeypatch, normalize):
     seen = []  # (the actor's weights after each epoch of the update, from before it on; the batch)
     update = PPOTrainer._update
 
@@ -214,7 +215,8 @@ def test_with_refresh_each_step_is_collected_by_the_weights_its_schedule_names(m
         return out
 
     monkeypatch.setattr(PPOTrainer, "_update", recording)
-    t = overlapped(epochs=4, overlap_refresh=True)  # 4 sub-envs x 32 steps: epochs 1-3 due at steps 8, 16, 24
+    # 4 sub-envs x 32 steps: epochs 1-3 due at steps 8, 16, 24
+    t = overlapped(epochs=4, overlap_refresh=True, normalize_observations=normalize)
     t.train((0.5,), steps=512)
     t.close()
     assert len(seen) == 4
@@ -231,6 +233,16 @@ def test_with_refresh_each_step_is_collected_by_the_weights_its_schedule_names(m
             assert not any(torch.allclose(log_prob(w, part), part["action_log_prob"]) for w in others)
 
 
+def test_flat_parameters_round_trip_exactly_and_refuse_mixed_dtypes():
+    source, target = torch.nn.Linear(3, 2), torch.nn.Linear(3, 2)
+    load_flat_parameters(target, flat_parameters(source))
+    for a, b in zip(source.parameters(), target.parameters()):
+        assert torch.equal(a, b)
+    source.bias.data = source.bias.data.double()
+    with pytest.raises(ValueError, match=r"share one dtype: they have \['torch.float32', 'torch.float64'\]"):
+        flat_parameters(source)
+
+
 def test_a_batch_owed_refreshes_is_not_waited_for_and_settles_with_an_abort():
     probe = CARTPOLE(num_envs=1)
     actor, _ = make_upn(probe.observation_spec, probe.action_spec)
@@ -239,13 +251,13 @@ def test_a_batch_owed_refreshes_is_not_waited_for_and_settles_with_an_abort():
     worker.submit(actor.state_dict(), torch.get_rng_state(), [2, 4])
     with pytest.raises(RuntimeError, match="still waits for 2 refresh"):
         worker.result()
-    worker.refresh(actor.state_dict())
+    worker.refresh(actor)
     worker.settle()  # the worker waits at step 4 until the abort; settle returns once the batch is done
     worker.submit(actor.state_dict(), torch.get_rng_state())  # the next request starts clean
     batch, _ = worker.result()
     assert batch.shape == (4, 8)
     with pytest.raises(RuntimeError, match="waits for no refresh"):
-        worker.refresh(actor.state_dict())
+        worker.refresh(actor)
     worker.submit(actor.state_dict(), torch.get_rng_state(), [2])  # closed while it waits for a refresh:
     process = worker._process
     worker.close()

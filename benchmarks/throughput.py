@@ -64,7 +64,9 @@ def make_env_kwargs(env: str, backend: str = "batched", nthread: int = 1) -> dic
 
 
 def ppo_config(env: str) -> PPOConfig:
-    """The env's PPO settings, as `python -m ecode.train env=<env>` composes them."""
+    """The env's PPO settings, as `python -m ecode.train env=<env>` composes them, made sequential
+    (``ppo.overlap`` and ``ppo.overlap_refresh`` off, as Hopper's default turns them on): the benchmarks that
+    measure overlap turn it on themselves."""
     conf = ROOT / "ecode" / "conf" / "ppo"
     merged = OmegaConf.create()
     for name in ("default", "mujoco" if env not in CLASSIC_CONTROL else None, env):
@@ -72,7 +74,7 @@ def ppo_config(env: str) -> PPOConfig:
             part = OmegaConf.load(conf / f"{name}.yaml")
             part.pop("defaults", None)
             merged = OmegaConf.merge(merged, part)
-    return PPOConfig(**OmegaConf.to_container(merged))
+    return PPOConfig(**{**OmegaConf.to_container(merged), "overlap": False, "overlap_refresh": False})
 
 
 def _physics_worker(gym_id: str, steps: int, queue) -> None:

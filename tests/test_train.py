@@ -77,6 +77,13 @@ def test_hopper_staggers_its_sub_envs_first_episodes_by_default(env, stagger):
         assert compose("config", overrides=[f"env={env}"]).ppo.stagger == stagger
 
 
+@pytest.mark.parametrize("env,overlap", [("cartpole", False), ("hopper", True), ("walker2d", False)])
+def test_hopper_overlaps_collection_with_refreshed_weights_by_default(env, overlap):
+    with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
+        ppo = compose("config", overrides=[f"env={env}"]).ppo
+    assert (ppo.overlap, ppo.overlap_refresh) == (overlap, overlap)
+
+
 def test_same_seed_same_search(tmp_path):
     runs = []
     for name in ("a", "b"):

@@ -77,8 +77,8 @@ def test_hopper_staggers_its_sub_envs_first_episodes_by_default(env, stagger):
         assert compose("config", overrides=[f"env={env}"]).ppo.stagger == stagger
 
 
-@pytest.mark.parametrize("env,overlap", [("cartpole", False), ("hopper", True), ("walker2d", False)])
-def test_hopper_overlaps_collection_with_refreshed_weights_by_default(env, overlap):
+@pytest.mark.parametrize("env,overlap", [("cartpole", False), ("hopper", True), ("walker2d", True), ("humanoid", False)])
+def test_hopper_and_walker2d_overlap_collection_with_refreshed_weights_by_default(env, overlap):
     with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
         ppo = compose("config", overrides=[f"env={env}"]).ppo
     assert (ppo.overlap, ppo.overlap_refresh) == (overlap, overlap)

@@ -56,8 +56,9 @@ class PPOConfig:
     with weights up to ``(E-1)/E`` of update ``j`` newer, half an update's lag
     on average instead of one; the collector waits for a refresh not yet made.
     Over 10 Hopper ECoDe seeds it scored what sequential PPO did, above plain
-    overlap (p = 0.045), about 20% slower than plain overlap
-    (``benchmarks/results/hopper_overlap_refresh.md``).
+    overlap (p = 0.045), and run back to back it took no longer than plain
+    overlap (``benchmarks/results/hopper_overlap_refresh.md``). Hopper's and
+    Walker2d's Hydra defaults turn both on; ``PPOConfig``'s stay off.
 
     ``stagger`` is the fraction of each design's sub-envs whose first episode
     is cut short (truncated, so GAE bootstraps it) at a random age, uniform in

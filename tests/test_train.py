@@ -77,11 +77,15 @@ def test_hopper_staggers_its_sub_envs_first_episodes_by_default(env, stagger):
         assert compose("config", overrides=[f"env={env}"]).ppo.stagger == stagger
 
 
-@pytest.mark.parametrize("env,overlap", [("cartpole", False), ("hopper", True), ("walker2d", True), ("humanoid", False)])
-def test_hopper_and_walker2d_overlap_collection_with_refreshed_weights_by_default(env, overlap):
+@pytest.mark.parametrize(
+    "env,overlap,refresh",
+    [("cartpole", False, False), ("hopper", True, True), ("walker2d", True, True), ("humanoid", True, False),
+     ("ant", False, False)],
+)
+def test_hopper_walker2d_and_humanoid_overlap_collection_by_default(env, overlap, refresh):
     with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
         ppo = compose("config", overrides=[f"env={env}"]).ppo
-    assert (ppo.overlap, ppo.overlap_refresh) == (overlap, overlap)
+    assert (ppo.overlap, ppo.overlap_refresh) == (overlap, refresh)
 
 
 def test_same_seed_same_search(tmp_path):

@@ -10,6 +10,19 @@ def step(env, actions):
     return env.step(td)["next"]
 
 
+def step_both(gym_env, env, action: int):
+    """Steps a gymnasium env and sub-env 0 of ours with ``action``; asserts they agree; returns ours and terminated."""
+    import numpy as np
+
+    obs, reward, terminated, _, _ = gym_env.step(action)
+    out = step(env, [action])
+    np.testing.assert_allclose(out["observation"][0].numpy(), obs, atol=1e-5, rtol=0)
+    assert out["observation"].dtype == torch.float32
+    assert float(out["reward"][0, 0]) == reward
+    assert bool(out["terminated"][0, 0]) == terminated
+    return out, terminated
+
+
 def assert_batch_matches_singles(env_cls, designs, num_actions, steps, seed, atol=0.0):
     """A batch of sub-envs with different designs behaves as one single env per design.
 

@@ -6,7 +6,7 @@ from torchrl.envs.utils import check_env_specs
 
 from ecode.envs import AcrobotEnv
 
-from ._helpers import assert_batch_matches_singles, step
+from ._helpers import assert_batch_matches_singles, step, step_both
 
 
 def _gym(**constants):
@@ -59,13 +59,7 @@ def test_trajectory_parity_with_gymnasium():
 
     sync()
     for _ in range(200):
-        a = int(rng.integers(3))
-        obs, reward, terminated, _, _ = g.step(a)
-        out = step(env, [a])
-        np.testing.assert_allclose(out["observation"][0].numpy(), obs, atol=1e-5, rtol=0)
-        assert out["observation"].dtype == torch.float32
-        assert float(out["reward"][0, 0]) == reward
-        assert bool(out["terminated"][0, 0]) == terminated
+        out, terminated = step_both(g, env, int(rng.integers(3)))
         if terminated:
             sync()
 

@@ -9,7 +9,7 @@ from torchrl.envs.utils import check_env_specs
 
 from ecode.envs import CartPoleEnv
 
-from ._helpers import assert_batch_matches_singles, step
+from ._helpers import assert_batch_matches_singles, step, step_both
 
 
 def _gym():
@@ -32,13 +32,7 @@ def test_parity_with_gymnasium():
     sync()
     n_term = 0
     for _ in range(300):
-        a = int(rng.integers(2))
-        obs, reward, terminated, _, _ = g.step(a)
-        out = step(env, [a])
-        np.testing.assert_allclose(out["observation"][0].numpy(), obs, atol=1e-5, rtol=0)
-        assert out["observation"].dtype == torch.float32
-        assert float(out["reward"][0, 0]) == reward
-        assert bool(out["terminated"][0, 0]) == terminated
+        out, terminated = step_both(g, env, int(rng.integers(2)))
         # the float64 state matches gymnasium's exactly (same operations)
         np.testing.assert_array_equal(env.state[0].numpy(), np.asarray(g.state))
         if terminated:

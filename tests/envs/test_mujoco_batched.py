@@ -73,13 +73,26 @@ def test_thread_pool_matches_gymnasium_backend(name):
     a, b = ref.reset(), env.reset()
     torch.testing.assert_close(b["observation"], a["observation"], atol=1e-6, rtol=0)
     assert_same_steps(ref, env, 20)
-    # a blow-up in the pool's share (sub-envs 3 and 4) names its sub-env
+    # a blow-up in a sub-env, whichever thread stepped it, names its sub-env
     env.base_env.mj_data(4).qvel[:] = np.nan
     with pytest.warns(RuntimeWarning, match="MuJoCo"):
         with pytest.raises(DesignFailure, match="sub-env 4 at step 21") as info:
             step(env, torch.zeros(5, env.action_spec.shape[-1]))
     assert info.value.sub_env == 4
     env.close()
+
+
+def test_threads_share_out_each_sub_env_once():
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ecode.envs.mujoco.batched import _SharedIds
+
+    ids = _SharedIds(20_000)
+    with ThreadPoolExecutor(4) as pool:
+        parts = list(pool.map(list, [ids] * 4))
+    drawn = sorted(i for part in parts for i in part)
+    assert drawn == list(range(20_000))
+    assert next(ids, None) is None
 
 
 @pytest.mark.parametrize(

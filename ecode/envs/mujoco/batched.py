@@ -11,10 +11,13 @@ sub-envs at once with numpy, as gymnasium's v5 env classes (``HopperEnv``,
 ``Walker2dEnv``, ``AntEnv``, ``HumanoidEnv``) define them, with their
 defaults read from the installed gymnasium's signatures.
 
-With ``nthread > 1`` the sub-envs are split into ``nthread`` contiguous
-shares, stepped at once by a persistent thread pool (``mj_step`` releases
-the GIL). That pays when cores are free and costs when other processes keep
-them busy, so it is off by default (measurements:
+With ``nthread > 1`` a persistent thread pool steps the sub-envs at once
+(``mj_step`` releases the GIL): each thread takes the next sub-env not yet
+taken until none is left, so a thread the OS holds back (another process on
+its core, as the PPO update is with ``ppo.overlap=true``) leaves its work to
+the others instead of making the step wait on a fixed share. Which thread
+steps a sub-env changes no number. Threads pay when cores are free and cost
+when other processes keep them busy (measurements:
 ``benchmarks/results/mujoco_backends.md``).
 
 Why ``mj_step`` on one ``MjData`` per sub-env, not ``mujoco.rollout`` or
@@ -28,6 +31,7 @@ On one thread they were no faster than this loop.
 from __future__ import annotations
 
 import inspect
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
@@ -45,6 +49,22 @@ from ecode.envs.mujoco.morph import MorphedDesign
 __all__ = ["BatchedMujocoEnv", "supported_gym_classes"]
 
 _ALL = slice(None)
+
+
+class _SharedIds:
+    """The sub-env indices ``0 .. n - 1``, each handed out once to whichever thread asks next."""
+
+    def __init__(self, n: int):
+        self._ids, self._lock = iter(range(n)), threading.Lock()
+
+    def __iter__(self):
+        return self
+
+    def __next__(self) -> int:
+        with self._lock:  # next() on one iterator from several threads needs the lock without a GIL
+            return next(self._ids)
+
+
 # MujocoEnv's rendering arguments: no renderer here
 _RENDER_KWARGS = frozenset(
     {"render_mode", "width", "height", "camera_id", "camera_name", "max_geom", "visual_options"}
@@ -458,10 +478,7 @@ class BatchedMujocoEnv(MujocoEnvBase):
         for i in range(n):
             self._bind(i)
             self._gather(i)
-        # contiguous shares of the sub-envs, one per thread
         self.nthread = nthread = min(self._nthread_wanted, n)
-        bounds = np.linspace(0, n, nthread + 1).round().astype(int)
-        self._chunks = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:])]
         self._pool = ThreadPoolExecutor(nthread - 1, thread_name_prefix="ecode-mujoco") if nthread > 1 else None
 
     def _resolve_kwargs(self, defaults: dict, morphed: MorphedDesign, user: dict) -> dict:
@@ -545,12 +562,12 @@ class BatchedMujocoEnv(MujocoEnvBase):
             task.observe(ids, out)
             self._obs[ids] = out
 
-    def _simulate(self, lo: int, hi: int, action: np.ndarray) -> None:
-        """Steps sub-envs ``lo`` to ``hi - 1`` and copies their fields out (one thread's share)."""
+    def _simulate(self, ids, action: np.ndarray) -> None:
+        """Steps the sub-envs ``ids`` yields and copies their fields out (one thread's part)."""
         step, post = mujoco.mj_step, mujoco.mj_rnePostConstraint
         nstep, needs_post = self._frame_skip, self._task.post_constraint
         before, sims = self.before, self._sims
-        for i in range(lo, hi):
+        for i in ids:
             model, data, ctrl, position, copies = sims[i]
             before[i] = position
             ctrl[:] = action[i]
@@ -561,13 +578,13 @@ class BatchedMujocoEnv(MujocoEnvBase):
                 buf[i] = view
 
     def _advance(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        chunks = self._chunks
         if self._pool is None:
-            self._simulate(0, self.num_envs, action)
+            self._simulate(range(self.num_envs), action)
         else:
-            # the caller steps the first share, the pool's threads the others
-            futures = [self._pool.submit(self._simulate, lo, hi, action) for lo, hi in chunks[1:]]
-            self._simulate(*chunks[0], action)
+            # the caller and the pool's threads draw sub-envs from one shared iterator: whoever runs takes the next
+            ids = _SharedIds(self.num_envs)
+            futures = [self._pool.submit(self._simulate, ids, action) for _ in range(self.nthread - 1)]
+            self._simulate(ids, action)
             for future in futures:
                 future.result()
         self._task.observe(_ALL, self._obs)

@@ -10,7 +10,8 @@ stepped; before, each thread had a fixed half, so every step waited for the half
 with the update. This measures ecode's ``FastCollector`` (64 sub-envs, 32-step rollouts: a 2048-frame batch,
 the default design, a fresh UPN) both ways, on an idle machine and beside a second process that runs PPO-sized
 minibatch steps (a 3x64 MLP's forward and backward on 256 samples, one torch thread) all the time, as the update
-does. The repeats visit the four cases in turn; each figure is the median's collected env steps per second.
+does. The repeats visit the four cases in turn; each figure is the median over them of collected env steps
+per second.
 """
 from __future__ import annotations
 
@@ -48,14 +49,12 @@ def fixed_halves(env) -> None:
     base = env.base_env
     n = base.num_envs
 
-    def advance(action):
+    def step_physics(action):
         other = base._pool.submit(base._simulate, range(n // 2, n), action)
         base._simulate(range(n // 2), action)
         other.result()
-        base._task.observe(slice(None), base._obs)
-        return base._task.reward(action)
 
-    base._advance = advance
+    base._step_physics = step_physics
 
 
 def rate(batches, count: int) -> float:

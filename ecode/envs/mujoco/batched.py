@@ -16,9 +16,12 @@ With ``nthread > 1`` a persistent thread pool steps the sub-envs at once
 taken until none is left, so a thread the OS holds back (another process on
 its core, as the PPO update is with ``ppo.overlap=true``) leaves its work to
 the others instead of making the step wait on a fixed share. Which thread
-steps a sub-env changes no number. Threads pay when cores are free and cost
-when other processes keep them busy (measurements:
-``benchmarks/results/mujoco_backends.md``).
+steps a sub-env changes no number. Drawn this way, the collector alone is
+8-21% faster on Walker2d, Ant and Humanoid than with fixed halves; whole
+overlapped runs are not, as the update then gets less CPU
+(``benchmarks/results/physics_thread_sharing.md``). Threads pay when cores
+are free and cost when other processes keep them busy
+(``benchmarks/results/mujoco_backends.md``).
 
 Why ``mj_step`` on one ``MjData`` per sub-env, not ``mujoco.rollout`` or
 ``mujoco.batch.Batch``: gymnasium runs ``mj_rnePostConstraint`` after the
@@ -577,16 +580,20 @@ class BatchedMujocoEnv(MujocoEnvBase):
             for buf, view in copies:
                 buf[i] = view
 
-    def _advance(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _step_physics(self, action: np.ndarray) -> None:
+        """Steps every sub-env's physics, on the pool's threads too if there is a pool."""
         if self._pool is None:
             self._simulate(range(self.num_envs), action)
-        else:
-            # the caller and the pool's threads draw sub-envs from one shared iterator: whoever runs takes the next
-            ids = _SharedIds(self.num_envs)
-            futures = [self._pool.submit(self._simulate, ids, action) for _ in range(self.nthread - 1)]
-            self._simulate(ids, action)
-            for future in futures:
-                future.result()
+            return
+        # the caller and the pool's threads draw sub-envs from one shared iterator: whoever runs takes the next
+        ids = _SharedIds(self.num_envs)
+        futures = [self._pool.submit(self._simulate, ids, action) for _ in range(self.nthread - 1)]
+        self._simulate(ids, action)
+        for future in futures:
+            future.result()
+
+    def _advance(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        self._step_physics(action)
         self._task.observe(_ALL, self._obs)
         return self._task.reward(action)
 

@@ -17,13 +17,18 @@ For each env, in one run on this machine, it measures (env steps per second):
   ``ppo_overlap``: the same with ``ppo.overlap=true`` (collection in a second process, its physics on
   one thread, while the update runs here: see ``ecode/upn/overlap.py``); ``ppo_overlap_2threads``: the
   same with the collector's physics on two threads (batched MuJoCo backend only);
+  ``ppo_refresh_2threads``: that with ``ppo.overlap_refresh=true`` (the collector takes the running update's
+  weights after each epoch); ``ppo_defaults``: the env's defaults, what ``python -m ecode.train env=<env>``
+  runs (``conf/ppo/<env>.yaml`` and ``conf/env/<env>.yaml``'s ``nthread``), the measurement above that has
+  the same settings, measured on its own if none has;
   ``update_ms``: its update's ms per minibatch step; ``plain_update_ms``: the same step in plain
   PyTorch (no TorchRL, no TensorDict), a floor; ``update_ceiling``: the env steps/s that the
   update's cost alone allows;
 * ``sb3_ppo``: Stable-Baselines3 PPO (MlpPolicy, 1 env, its defaults), if installed
   (``pip install -e ".[bench]"``); skipped otherwise.
 
-Writes ``<out>.json`` and ``<out>.md`` with the ratios ecode/SB3 and ecode/physics.
+Writes ``<out>.json`` and ``<out>.md`` with the ratios ecode/SB3 and ecode/physics and, for the env's
+defaults, issue 4's targets and whether this run met them.
 """
 from __future__ import annotations
 
@@ -63,10 +68,16 @@ def make_env_kwargs(env: str, backend: str = "batched", nthread: int = 1) -> dic
     return {"backend": backend, "nthread": nthread} if backend == "batched" else {"backend": backend}
 
 
-def ppo_config(env: str) -> PPOConfig:
-    """The env's PPO settings, as `python -m ecode.train env=<env>` composes them, made sequential
-    (``ppo.overlap`` and ``ppo.overlap_refresh`` off, as Hopper's default turns them on): the benchmarks that
-    measure overlap turn it on themselves."""
+# Issue 4's end-to-end PPO targets on this 2-core machine: env steps/s, and for Hopper also the multiple of SB3's
+# rate and the share of the 2-core physics limit.
+TARGETS = {"cartpole": {"steps_per_s": 70_000}, "hopper": {"steps_per_s": 10_000, "vs_sb3": 11, "vs_physics": 0.35},
+           "walker2d": {"steps_per_s": 7_000}, "ant": {"steps_per_s": 3_000}, "humanoid": {"steps_per_s": 3_000}}
+
+
+def ppo_config(env: str, sequential: bool = True) -> PPOConfig:
+    """The env's PPO settings, as `python -m ecode.train env=<env>` composes them; with ``sequential``
+    (``ppo.overlap`` and ``ppo.overlap_refresh`` off, as the defaults of Hopper, Walker2d and Humanoid turn them
+    on) the base that the benchmarks measuring overlap turn it on from."""
     conf = ROOT / "ecode" / "conf" / "ppo"
     merged = OmegaConf.create()
     for name in ("default", "mujoco" if env not in CLASSIC_CONTROL else None, env):
@@ -74,7 +85,35 @@ def ppo_config(env: str) -> PPOConfig:
             part = OmegaConf.load(conf / f"{name}.yaml")
             part.pop("defaults", None)
             merged = OmegaConf.merge(merged, part)
-    return PPOConfig(**{**OmegaConf.to_container(merged), "overlap": False, "overlap_refresh": False})
+    config = OmegaConf.to_container(merged)
+    return PPOConfig(**({**config, "overlap": False, "overlap_refresh": False} if sequential else config))
+
+
+def default_nthread(env: str) -> int | None:
+    """``env.nthread`` in ``conf/env/<env>.yaml`` (the batched backend's physics threads), None for classic
+    control."""
+    return None if env in CLASSIC_CONTROL else OmegaConf.load(ROOT / "ecode" / "conf" / "env" / f"{env}.yaml").nthread
+
+
+def targets_met(env: str, rate: float, vs_sb3: float | None, vs_physics: float | None) -> bool | None:
+    """Whether a rate meets issue 4's targets for ``env`` (None: no target, or SB3 not measured)."""
+    target = TARGETS.get(env)
+    if target is None or ("vs_sb3" in target and vs_sb3 is None):
+        return None
+    return (rate >= target["steps_per_s"] and (vs_sb3 or 0) >= target.get("vs_sb3", 0)
+            and (vs_physics or 0) >= target.get("vs_physics", 0))
+
+
+def target_text(env: str) -> str:
+    target = TARGETS.get(env)
+    if target is None:
+        return "–"
+    parts = [f"{target['steps_per_s'] / 1000:g}k"]
+    if "vs_sb3" in target:
+        parts.append(f"{target['vs_sb3']}× SB3")
+    if "vs_physics" in target:
+        parts.append(f"{target['vs_physics']:.0%} of physics")
+    return ", ".join(parts)
 
 
 def _physics_worker(gym_id: str, steps: int, queue) -> None:
@@ -271,9 +310,26 @@ def main() -> None:
         overlap_kwargs = {**env_kwargs, "nthread": 1} if "nthread" in env_kwargs else env_kwargs
         overlapped = ppo_rate(env, dataclasses.replace(cfg, overlap=True), ppo_steps, overlap_kwargs)
         row["ppo_overlap"], row["ppo_overlap_update_share"] = overlapped["ppo"], overlapped["ppo_update_share"]
+        # (overlap, overlap_refresh, nthread) of each measurement, to find the env's defaults among them
+        measured = {(False, False, env_kwargs.get("nthread")): "ppo", (True, False, overlap_kwargs.get("nthread")): "ppo_overlap"}
         if mujoco_env and args.backend == "batched":  # the collector's physics on both cores, beside the update
+            kwargs_2threads = {**env_kwargs, "nthread": 2}
             row["ppo_overlap_2threads"] = ppo_rate(env, dataclasses.replace(cfg, overlap=True), ppo_steps,
-                                                   {**env_kwargs, "nthread": 2})["ppo"]
+                                                   kwargs_2threads)["ppo"]
+            row["ppo_refresh_2threads"] = ppo_rate(env, dataclasses.replace(cfg, overlap=True, overlap_refresh=True),
+                                                   ppo_steps, kwargs_2threads)["ppo"]
+            measured.update({(True, False, 2): "ppo_overlap_2threads", (True, True, 2): "ppo_refresh_2threads"})
+        defaults = ppo_config(env, sequential=False)
+        nthread = default_nthread(env) if args.backend == "batched" else None
+        key = (defaults.overlap, defaults.overlap and defaults.overlap_refresh, nthread)
+        row["defaults"] = (f"overlap {defaults.overlap}, refresh {defaults.overlap_refresh}"
+                           + (f", nthread {nthread}" if nthread else ""))
+        if key in measured:
+            row["ppo_defaults"] = row[measured[key]]
+        else:
+            row["ppo_defaults"] = ppo_rate(env, dataclasses.replace(cfg, overlap=defaults.overlap,
+                                                                  overlap_refresh=defaults.overlap_refresh),
+                                           ppo_steps, {**env_kwargs, "nthread": nthread} if nthread else env_kwargs)["ppo"]
         row["plain_update_ms"] = min(plain_update_ms(env, cfg) for _ in range(args.repeats))
         row["update_ceiling"] = update_ceiling(cfg, row["update_ms"])
         row["compile"] = cfg.compile
@@ -282,6 +338,10 @@ def main() -> None:
         row["ppo_vs_physics_2cores"] = row["ppo"] / row["physics_2cores"] if mujoco_env else None
         row["overlap_vs_sb3"] = row["ppo_overlap"] / row["sb3_ppo"] if row["sb3_ppo"] else None
         row["overlap_vs_physics_2cores"] = row["ppo_overlap"] / row["physics_2cores"] if mujoco_env else None
+        row["defaults_vs_sb3"] = row["ppo_defaults"] / row["sb3_ppo"] if row["sb3_ppo"] else None
+        row["defaults_vs_physics_2cores"] = row["ppo_defaults"] / row["physics_2cores"] if mujoco_env else None
+        row["target_met"] = targets_met(env, row["ppo_defaults"], row["defaults_vs_sb3"],
+                                        row["defaults_vs_physics_2cores"])
         rows.append(row)
         print(json.dumps(row), flush=True)
 
@@ -300,21 +360,31 @@ def main() -> None:
     lines = ["# Throughput (env steps per second)", "", f"Machine: {machine}.", "", f"Produced by `{command}`.", "",
              "| env | backend | physics 1 core | physics 2 cores | gymnasium step | ecode collect | TorchRL Collector | "
              "ecode PPO (sub-envs, time in updates) | ecode PPO, `ppo.overlap=true` (time in updates) | "
-             "overlap, collector on 2 physics threads | SB3 PPO | "
+             "overlap, collector on 2 physics threads | overlap and refresh, 2 physics threads | SB3 PPO | "
              "ecode PPO / SB3 (overlap) | ecode PPO / physics 2 cores (overlap) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['env']} | {r['backend']} | {fmt(r.get('physics_1core'))} | {fmt(r.get('physics_2cores'))} | "
                      f"{fmt(r['gymnasium'])} | {fmt(r['collect'])} | {fmt(r['torchrl_collect'])} | "
                      f"{fmt(r['ppo'])} ({r['ppo_num_envs']}, {r['ppo_update_share']:.0%}) | "
                      f"{fmt(r['ppo_overlap'])} ({r['ppo_overlap_update_share']:.0%}) | {fmt(r.get('ppo_overlap_2threads'))} | "
+                     f"{fmt(r.get('ppo_refresh_2threads'))} | "
                      f"{fmt(r['sb3_ppo'], 'not installed')} | {fmt(r['ppo_vs_sb3'])} ({fmt(r['overlap_vs_sb3'])}) | "
                      f"{fmt(r['ppo_vs_physics_2cores'])} ({fmt(r['overlap_vs_physics_2cores'])}) |")
     lines += ["", "With `ppo.overlap=true` the next batch is collected in a second process (physics on one thread) "
               "while this one updates, so a batch costs about the larger of collection and update, not their sum; "
               "its time in updates is the share of the trial's wall time that the update ran. The column after it "
               "gives the collector's physics two threads (`env.nthread=2`), which then share the cores with the "
-              "update."]
+              "update; the refresh column also has the collector take the running update's weights after each "
+              "epoch (`ppo.overlap_refresh=true`)."]
+    lines += ["", "The env's defaults (what `python -m ecode.train env=<env>` runs: `conf/ppo/<env>.yaml`, "
+              "`conf/env/<env>.yaml`'s `nthread`) against issue 4's end-to-end targets:", "",
+              "| env | defaults | ecode PPO, defaults | / SB3 PPO | / physics 2 cores | target (issue 4) | met |",
+              "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        met = {True: "yes", False: "**no**", None: "–"}[r["target_met"]]
+        lines.append(f"| {r['env']} | {r['defaults']} | {fmt(r['ppo_defaults'])} | {fmt(r['defaults_vs_sb3'])} | "
+                     f"{fmt(r['defaults_vs_physics_2cores'])} | {target_text(r['env'])} | {met} |")
     lines += ["", "Where the time goes: the PPO update's cost per minibatch step, ecode's (TorchRL's `ClipPPOLoss` "
               "and modules, `ppo.compile` as configured) against the same step in plain PyTorch, and the env steps/s "
               "that update cost alone allows (collection free).", "",

@@ -1,7 +1,7 @@
 """PPO with ``ppo.compile=true`` against eager: the update's speed, the compile's cost, end to end.
 
 Usage:
-    python benchmarks/compile_update.py [--envs cartpole hopper] [--steps 135168] [--repeats 3]
+    python -m benchmarks.compile_update [--envs cartpole hopper] [--steps 135168] [--repeats 3]
                                         [--out benchmarks/results/compile_update]
 
 For each env, two shared-UPN ``PPOTrainer``s with the env's ``conf/ppo/<env>.yaml``
@@ -83,7 +83,7 @@ def main() -> None:
             "compile_overhead_s": first["wall_s"] - eager_first["wall_s"],
         })
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}"
-    lines = ["# ppo.compile against eager", "", f"`python benchmarks/compile_update.py "
+    lines = ["# ppo.compile against eager", "", f"`python -m benchmarks.compile_update "
              f"--envs {' '.join(args.envs)} --steps {args.steps} --repeats {args.repeats}` on {machine}, "
              "1 torch thread. Warm trials only (the first compiled trial holds the compile).", "",
              "| env | update ms / minibatch, eager | compiled | speed-up | env steps/s, eager | compiled | "

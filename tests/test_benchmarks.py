@@ -1,0 +1,61 @@
+"""Each benchmark script starts as its docstring's ``Usage:`` line says, from the repository root.
+
+``python benchmarks/x.py`` puts ``benchmarks/`` first on ``sys.path`` and ``python -m benchmarks.x`` the current
+directory, so a script that imports ``benchmarks.throughput`` works only in the second form. One subprocess runs
+every script's ``--help`` both ways Python would (``runpy``), so torch is imported once, not once per script.
+"""
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPTS = sorted(p for p in (ROOT / "benchmarks").glob("*.py") if p.name != "__init__.py")
+
+# Runs each (form, target) in a clean module state for benchmarks' own modules, as a fresh interpreter would.
+RUNNER = r"""
+import json, runpy, sys
+results = {}
+root_path = list(sys.path)
+for form, target in json.loads(sys.argv[1]):
+    for name in [m for m in sys.modules if m == "benchmarks" or m.startswith("benchmarks.") or m in NAMES]:
+        del sys.modules[name]
+    sys.path[:] = ([target.rsplit("/", 1)[0]] + root_path[1:]) if form == "script" else root_path
+    sys.argv = [target, "--help"]
+    try:
+        if form == "script":
+            runpy.run_path(target, run_name="__main__")
+        else:
+            runpy.run_module(target, run_name="__main__", alter_sys=True)
+        results[target] = "no exit"
+    except SystemExit as exit:
+        results[target] = "ok" if exit.code in (0, None) else f"exit {exit.code}"
+    except Exception as err:
+        results[target] = f"{type(err).__name__}: {err}"
+print("RESULTS" + json.dumps(results))
+"""
+
+
+def usage(script: Path) -> tuple[str, str]:
+    """(form, target) of the script's documented command: ("script", path) or ("module", dotted name)."""
+    text = script.read_text()
+    match = re.search(r"Usage:\s*\n\s*python (-m (\S+)|(\S+\.py))", text)
+    assert match, f"{script.name} has no 'Usage:' line starting 'python benchmarks/...' or 'python -m benchmarks...'"
+    if match.group(2):
+        return "module", match.group(2)
+    return "script", str(ROOT / match.group(3))
+
+
+def test_every_benchmark_starts_as_its_usage_line_says():
+    targets = [usage(s) for s in SCRIPTS]
+    for (form, target), script in zip(targets, SCRIPTS):  # the documented command names the script itself
+        assert (target == str(script)) if form == "script" else (target == f"benchmarks.{script.stem}"), target
+    names = {s.stem for s in SCRIPTS}
+    out = subprocess.run([sys.executable, "-c", f"NAMES = {sorted(names)!r}\n" + RUNNER, json.dumps(targets)],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    results = json.loads(out.stdout.rsplit("RESULTS", 1)[1])
+    failed = {target: result for target, result in results.items() if result != "ok"}
+    assert not failed, failed
+    assert len(results) == len(SCRIPTS) >= 10

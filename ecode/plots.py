@@ -7,7 +7,12 @@
 * ``design_vs_score_<env>.png``: each design parameter against the trial score;
 * ``search_<env>_<scheduler>_seed<seed>.png``: the score of each trial against the
   env steps spent so far (for ECoDe, the shared UPN's training curve), the best
-  configuration's trials marked.
+  configuration's trials marked;
+* ``training_<env>_<scheduler>_seed<seed>.png``: the training curve of the final policy, the
+  policy the final evaluation ran: its episode return per PPO iteration against the env steps it
+  trained on (a shared UPN's are every design's it trained on up to then; a per-design
+  policy's, its own design's over the trials it was promoted through). Needs the run's
+  ``logger=csv`` files (the default) and trials that record their ``ppo_iterations``.
 """
 from __future__ import annotations
 
@@ -131,6 +136,57 @@ def plot_search(run: Run, out: Path) -> Path:
     return _save(plt, fig, out / f"search_{s['env']}_{s['scheduler']}_seed{s['seed']}.png")
 
 
+def final_policy_spans(run: Run) -> list[tuple[int, int]]:
+    """The PPO iteration spans ``[first, end)`` (``trials.jsonl``'s ``ppo_iterations``) that trained the
+    final evaluation's policy, in order: the shared UPN's every trial (up to the best one's end, with
+    ``final_policy=best``), or a per-design policy's trials of the best design's configuration. Empty
+    for runs whose trials do not record their spans."""
+    s = run.summary
+    best = next((t for t in run.trials if t["trial_id"] == s["best_trial"]), None)
+    if best is None or "ppo_iterations" not in best:
+        return []
+    end = None if s.get("final_policy", "best") == "last" else best["ppo_iterations"][1]
+    chosen = [t for t in run.trials if "ppo_iterations" in t
+              and (s["policy_mode"] == "shared" or t["config_id"] == best["config_id"])
+              and (end is None or t["ppo_iterations"][1] <= end)]
+    return sorted({(t["ppo_iterations"][0], t["ppo_iterations"][1]) for t in chosen})
+
+
+def _scalars(path: Path) -> dict[int, float]:
+    """A TorchRL ``CSVLogger`` scalar file (``step,value`` lines) as step -> value."""
+    if not path.exists():
+        return {}
+    rows = (line.split(",") for line in path.read_text().splitlines() if line.strip())
+    return {int(float(step)): float(value) for step, value in rows}
+
+
+def plot_training(run: Run, out: Path) -> Path | None:
+    """The final policy's training curve (see the module docstring); None if the run has no CSV logs
+    or no recorded spans."""
+    scalars = run.path / "logs" / "ecode" / "scalars" / "ppo"  # ecode.runner.make_logger's CSV layout
+    returns, frames = _scalars(scalars / "episode_return.csv"), _scalars(scalars / "frames.csv")
+    spans = final_policy_spans(run)
+    if not returns or not spans:
+        return None
+    iterations = [i for first, end in spans for i in range(first, end)]
+    steps = np.cumsum([frames.get(i, 0.0) for i in iterations])
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    shown = [(x, returns[i]) for x, i in zip(steps, iterations) if i in returns]
+    ax.plot([x for x, _ in shown], [y for _, y in shown], color="C0", lw=1, label="episode return per PPO iteration")
+    for x in np.cumsum([sum(frames.get(i, 0.0) for i in range(a, b)) for a, b in spans])[:-1]:
+        ax.axvline(x, color="0.85", lw=0.5, zorder=0)  # where the next trial starts
+    s = run.summary
+    if s.get("final_return_mean") is not None:
+        ax.axhline(s["final_return_mean"], color="C2", ls="--", label="final return")
+    whose = "the shared UPN, on all its designs" if s["policy_mode"] == "shared" else "the best design's own policy"
+    ax.set(xlabel="env steps the policy trained on", ylabel="episode return",
+           title=f"{s['env']} {LABELS.get(s['scheduler'], s['scheduler'])} seed {s['seed']}: final policy's training\n"
+                 f"({whose}; grey lines: a new trial)")
+    ax.legend(fontsize=8)
+    return _save(plt, fig, out / f"training_{s['env']}_{s['scheduler']}_seed{s['seed']}.png")
+
+
 def plot_all(runs: list[Run], out_dir: str | Path) -> list[Path]:
     """Writes every figure for ``runs`` into ``out_dir``; returns their paths."""
     out = Path(out_dir)
@@ -145,5 +201,8 @@ def plot_all(runs: list[Run], out_dir: str | Path) -> list[Path]:
             first = min((r for r in env_runs if r.key[1] == scheduler), key=lambda r: r.summary["seed"])
             paths.append(plot_brackets(first, out))
             paths.append(plot_search(first, out))
+            training = plot_training(first, out)
+            if training is not None:
+                paths.append(training)
     return paths
 

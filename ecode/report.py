@@ -11,7 +11,7 @@ directories and writes a markdown report:
 * **Table 4** shape: wall time per run, beside the paper's 64-core run times;
 * with ``--plots DIR``: PNG figures (best-so-far score against env steps per
   scheduler, one run's bracket/rung diagram, design parameters against score,
-  the score of each trial over the search).
+  the score of each trial over the search, the final policy's training curve).
 
 Example::
 

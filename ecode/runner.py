@@ -186,13 +186,14 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
         log.info("resuming %s after %d trials (%d env steps)", run_dir, ledger["n_trials"], ledger["env_steps"])
     _write_journal(run_dir / "trials.jsonl", journal)
     logger = make_logger(cfg.logger, run_dir)
-    if logger is not None:
-        def log_iteration(metrics: dict[str, float]) -> None:
+
+    def count_iteration(metrics: dict[str, float]) -> None:  # the run's PPO iteration counter: each trial's span
+        if logger is not None:
             for name, value in metrics.items():
                 logger.log_scalar(f"ppo/{name}", value, step=ledger["ppo_iterations"])
-            ledger["ppo_iterations"] += 1
+        ledger["ppo_iterations"] += 1
 
-        trainer.on_iteration = log_iteration
+    trainer.on_iteration = count_iteration
 
     # The shared UPN can train all trials of a rung at once (one batched env, a
     # design per group of sub-envs); per-design policies go one trial at a time.
@@ -203,7 +204,7 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
         desc=f"{cfg.env.name}/{cfg.scheduler.name}",
     ) as bar:
         while trials := next_trials(scheduler, together):
-            tick = time.perf_counter()
+            tick, first_iteration = time.perf_counter(), ledger["ppo_iterations"]
             results = trainer.train_many([t.design for t in trials], trials[0].resource * spu,
                                          [t.config_id for t in trials])
             records = []
@@ -219,6 +220,7 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
                     "num_envs": result.num_envs,
                     "wall_time_s": round(result.wall_time_s, 4),
                     "update_time_s": round(result.update_time_s, 4),
+                    "ppo_iterations": [first_iteration, ledger["ppo_iterations"]],
                     "skipped_steps": result.skipped_steps,
                     "failed": result.failed,
                     "error": result.error,

@@ -5,6 +5,7 @@ import sys
 
 import pytest
 
+from ecode.plots import final_policy_spans
 from ecode.report import find_runs, report, welch_p_value
 from tests.cli import ROOT, TINY, cli
 
@@ -51,8 +52,31 @@ def test_report_tables_and_plots(sweep, tmp_path):
     pngs = sorted(p.name for p in figures.glob("*.png"))
     assert pngs == ["best_so_far_cartpole.png", "brackets_cartpole_ecode_seed0.png",
                     "brackets_cartpole_hyperband_seed0.png", "design_vs_score_cartpole.png",
-                    "search_cartpole_ecode_seed0.png", "search_cartpole_hyperband_seed0.png"]
+                    "search_cartpole_ecode_seed0.png", "search_cartpole_hyperband_seed0.png",
+                    "training_cartpole_ecode_seed0.png", "training_cartpole_hyperband_seed0.png"]
     assert all((figures / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for name in pngs)
+
+
+def test_each_trial_records_its_ppo_iterations_as_logged(sweep):
+    for run in find_runs([sweep]):
+        spans = [t["ppo_iterations"] for t in run.trials]
+        logged = (run.path / "logs" / "ecode" / "scalars" / "ppo" / "frames.csv").read_text().splitlines()
+        assert spans[0][0] == 0 and spans[-1][1] == len(logged) > 0
+        # back to back; trials trained together (a shared UPN's rung) share one span
+        assert all(a == b or a[1] == b[0] for a, b in zip(spans, spans[1:]))
+
+
+def test_training_curve_follows_the_final_policy(sweep):
+    for run in find_runs([sweep]):
+        spans = final_policy_spans(run)
+        best = next(t for t in run.trials if t["trial_id"] == run.summary["best_trial"])
+        assert spans[-1][1] == best["ppo_iterations"][1]  # final_policy=best: the weights as the best trial ended
+        if run.summary["policy_mode"] == "shared":  # the UPN trained on every trial until then
+            assert spans[0][0] == 0 and all(a[1] == b[0] for a, b in zip(spans, spans[1:]))
+        else:  # the best design's own policy: its trials from rung 0 to the best one's
+            assert len(spans) == best["rung"] + 1
+            owners = [next(t for t in run.trials if tuple(t["ppo_iterations"]) == span) for span in spans]
+            assert {t["config_id"] for t in owners} == {best["config_id"]}
 
 
 def test_report_of_a_directory_without_runs_is_a_one_line_error(tmp_path):

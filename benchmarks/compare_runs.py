@@ -2,12 +2,13 @@
 
 Usage:
     python benchmarks/compare_runs.py A_DIR B_DIR --labels "ppo.overlap=false" "ppo.overlap=true"
-                                      [--env hopper] [--scheduler ecode] [--out benchmarks/results/hopper_overlap.md]
+                                      [--env hopper] [--scheduler ecode] [--seeds 0 1]
+                                      [--out benchmarks/results/hopper_overlap.md]
 
 Reads the runs' ``summary.json`` (as ``python -m ecode.report`` does) and writes, seed by seed and as mean ± SE,
 the final return, the best training score and the search wall time of each set, with Welch's two-sided p-value for
-the difference in final return. ``ecode.report`` cannot tell the two sets apart: it groups by env, scheduler and
-budget.
+the difference in final return. ``--seeds`` keeps only those seeds of both sets (say, the seeds both ran).
+``ecode.report`` cannot tell the two sets apart: it groups by env, scheduler and budget.
 """
 from __future__ import annotations
 
@@ -65,10 +66,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--labels", nargs=2, default=("A", "B"), help="what tells the two sets apart")
     parser.add_argument("--env")
     parser.add_argument("--scheduler")
+    parser.add_argument("--seeds", nargs="+", type=int, help="compare only these seeds (default: every seed found)")
     parser.add_argument("--out", help="write the markdown here (default: print it)")
     args = parser.parse_args(argv)
     try:
         a, b = (select(find_runs([d]), args.env, args.scheduler) for d in (args.a, args.b))
+        if args.seeds:
+            for label, side, d in zip(args.labels, (a, b), (args.a, args.b)):
+                if missing := sorted(set(args.seeds) - set(side)):
+                    raise ValueError(f"--seeds {' '.join(map(str, missing))}: no such run in {d} "
+                                     f"({label}; it has seeds {sorted(side)})")
+            a, b = ({seed: side[seed] for seed in args.seeds} for side in (a, b))
         if next(iter(a.values())).key != next(iter(b.values())).key:
             raise ValueError(f"the two sets differ in env, scheduler or budget: {next(iter(a.values())).key} "
                              f"against {next(iter(b.values())).key}")

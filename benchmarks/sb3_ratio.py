@@ -15,7 +15,6 @@ Needs the ``bench`` extra (``pip install -e ".[bench]"``).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import functools
 import importlib.util
 import json
@@ -30,7 +29,7 @@ import torch
 from ecode.envs import get_design_space, make_env
 from ecode.upn import PPOTrainer
 
-from benchmarks.throughput import GYM_IDS, ROOT, default_nthread, make_env_kwargs, ppo_config, sb3_rate
+from benchmarks.throughput import GYM_IDS, ROOT, default_settings, sb3_rate
 
 
 def main() -> None:
@@ -50,9 +49,7 @@ def main() -> None:
 
     rows = []
     for env in args.envs:
-        cfg = ppo_config(env, sequential=False)
-        nthread = default_nthread(env)
-        kwargs = make_env_kwargs(env, "batched", nthread) if nthread else {}
+        cfg, kwargs = default_settings(env)
         trainer = PPOTrainer(functools.partial(make_env, env, **kwargs), cfg, seed=0)
         design = get_design_space(env).default
         trainer.train(design, args.ppo_steps)  # the compile, the collector process's start
@@ -61,8 +58,8 @@ def main() -> None:
             ecode = result.steps / result.wall_time_s
             sb3 = sb3_rate(GYM_IDS[env], args.sb3_steps)
             row = {"env": env, "pair": pair, "ecode": ecode, "sb3": sb3, "ratio": ecode / sb3,
-                   "settings": {k: v for k, v in dataclasses.asdict(cfg).items() if k in ("overlap", "overlap_refresh")}
-                   | {"nthread": nthread}}
+                   "settings": {"overlap": cfg.overlap, "overlap_refresh": cfg.overlap_refresh,
+                                "nthread": kwargs.get("nthread")}}
             rows.append(row)
             print(json.dumps(row), flush=True)
         trainer.close()

@@ -89,10 +89,11 @@ def ppo_config(env: str, sequential: bool = True) -> PPOConfig:
     return PPOConfig(**({**config, "overlap": False, "overlap_refresh": False} if sequential else config))
 
 
-def default_nthread(env: str) -> int | None:
-    """``env.nthread`` in ``conf/env/<env>.yaml`` (the batched backend's physics threads), None for classic
-    control."""
-    return None if env in CLASSIC_CONTROL else OmegaConf.load(ROOT / "ecode" / "conf" / "env" / f"{env}.yaml").nthread
+def default_settings(env: str, backend: str = "batched") -> tuple[PPOConfig, dict]:
+    """The PPO settings and ``make_env`` keyword arguments that `python -m ecode.train env=<env>` runs with on
+    ``backend``: ``conf/ppo/<env>.yaml`` and, for the batched backend, ``conf/env/<env>.yaml``'s ``nthread``."""
+    nthread = 1 if env in CLASSIC_CONTROL else OmegaConf.load(ROOT / "ecode" / "conf" / "env" / f"{env}.yaml").nthread
+    return ppo_config(env, sequential=False), make_env_kwargs(env, backend, nthread)
 
 
 def targets_met(env: str, rate: float, vs_sb3: float | None, vs_physics: float | None) -> bool | None:
@@ -319,8 +320,8 @@ def main() -> None:
             row["ppo_refresh_2threads"] = ppo_rate(env, dataclasses.replace(cfg, overlap=True, overlap_refresh=True),
                                                    ppo_steps, kwargs_2threads)["ppo"]
             measured.update({(True, False, 2): "ppo_overlap_2threads", (True, True, 2): "ppo_refresh_2threads"})
-        defaults = ppo_config(env, sequential=False)
-        nthread = default_nthread(env) if args.backend == "batched" else None
+        defaults, default_kwargs = default_settings(env, args.backend)
+        nthread = default_kwargs.get("nthread")
         key = (defaults.overlap, defaults.overlap and defaults.overlap_refresh, nthread)
         row["defaults"] = (f"overlap {defaults.overlap}, refresh {defaults.overlap_refresh}"
                            + (f", nthread {nthread}" if nthread else ""))
@@ -329,7 +330,7 @@ def main() -> None:
         else:
             row["ppo_defaults"] = ppo_rate(env, dataclasses.replace(cfg, overlap=defaults.overlap,
                                                                   overlap_refresh=defaults.overlap_refresh),
-                                           ppo_steps, {**env_kwargs, "nthread": nthread} if nthread else env_kwargs)["ppo"]
+                                           ppo_steps, default_kwargs)["ppo"]
         row["plain_update_ms"] = min(plain_update_ms(env, cfg) for _ in range(args.repeats))
         row["update_ceiling"] = update_ceiling(cfg, row["update_ms"])
         row["compile"] = cfg.compile

@@ -174,8 +174,9 @@ def plot_training(run: Run, out: Path) -> Path | None:
     fig, ax = plt.subplots(figsize=(6, 4))
     shown = [(x, returns[i]) for x, i in zip(steps, iterations) if i in returns]
     ax.plot([x for x, _ in shown], [y for _, y in shown], color="C0", lw=1, label="episode return per PPO iteration")
-    for x in np.cumsum([sum(frames.get(i, 0.0) for i in range(a, b)) for a, b in spans])[:-1]:
-        ax.axvline(x, color="0.85", lw=0.5, zorder=0)  # where the next trial starts
+    for last in np.cumsum([end - first for first, end in spans])[:-1] - 1:  # each span's last iteration
+        if last >= 0:
+            ax.axvline(steps[last], color="0.85", lw=0.5, zorder=0)  # where the next trial starts
     s = run.summary
     if s.get("final_return_mean") is not None:
         ax.axhline(s["final_return_mean"], color="C2", ls="--", label="final return")

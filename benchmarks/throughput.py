@@ -267,7 +267,8 @@ def sb3_rate(gym_id: str, steps: int) -> float | None:
     model = PPO("MlpPolicy", gym.make(gym_id), seed=0, device="cpu", verbose=0)
     start = time.perf_counter()
     model.learn(total_timesteps=steps)
-    return steps / (time.perf_counter() - start)
+    # the steps it ran: SB3 collects whole rollouts of n_steps (2048), so 20,000 asked are 20,480 run
+    return model.num_timesteps / (time.perf_counter() - start)
 
 
 def main() -> None:

@@ -1,6 +1,7 @@
 # `make run`  — set up a fresh machine (venv, CPU torch, ecode) and run the default search
 #               (CartPole, ECoDe, paper budget). Pass Hydra overrides with ARGS="env=acrobot seed=1".
-# `make test` — set up the same environment and run the test suite.
+# `make test` — set up the same environment, check lint and format (ruff), and run the test suite.
+# `make lint`  — fix what ruff can fix and format the code.
 PYTHON ?= python3
 VENV ?= .venv
 # torch first, pinned: a plain `torch` requirement would pull a multi-GB CUDA build.
@@ -11,7 +12,7 @@ PYTEST_ARGS ?=
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.ecode-installed
 
-.PHONY: install run test benchmark clean
+.PHONY: install run test lint benchmark clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -27,7 +28,13 @@ run: $(STAMP)
 	$(PY) -m ecode.train $(ARGS)
 
 test: $(STAMP)
+	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .
 	$(PY) -m pytest -q $(PYTEST_ARGS)
+
+lint: $(STAMP)
+	$(PY) -m ruff check --fix .
+	$(PY) -m ruff format .
 
 benchmark: $(STAMP)
 	$(PY) benchmarks/classic_control.py

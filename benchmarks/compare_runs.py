@@ -10,6 +10,7 @@ the final return, the best training score and the search wall time of each set, 
 the difference in final return. ``--seeds`` keeps only those seeds of both sets (say, the seeds both ran).
 ``ecode.report`` cannot tell the two sets apart: it groups by env, scheduler and budget.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -23,20 +24,30 @@ def select(runs: list[Run], env: str | None, scheduler: str | None) -> dict[int,
     chosen = [r for r in runs if (env is None or r.key[0] == env) and (scheduler is None or r.key[1] == scheduler)]
     keys = {r.key for r in chosen}
     if len(keys) != 1:
-        raise ValueError(f"expected runs of one env, scheduler and budget, found {sorted(keys) or 'none'}: "
-                         "narrow them with --env and --scheduler")
+        raise ValueError(
+            f"expected runs of one env, scheduler and budget, found {sorted(keys) or 'none'}: "
+            "narrow them with --env and --scheduler"
+        )
     return {int(r.summary["seed"]): r for r in chosen}
 
 
 def compare(a: dict[int, Run], b: dict[int, Run], labels: tuple[str, str]) -> str:
     """The markdown comparison of two run sets (seed -> run)."""
     env, scheduler, budget = next(iter(a.values())).key
-    fields = (("final return", "final_return_mean", "{:.1f}"), ("best training score", "best_score", "{:.1f}"),
-              ("search wall time (s)", "search_wall_time_s", "{:.0f}"))
+    fields = (
+        ("final return", "final_return_mean", "{:.1f}"),
+        ("best training score", "best_score", "{:.1f}"),
+        ("search wall time (s)", "search_wall_time_s", "{:.0f}"),
+    )
     head = " | ".join(f"{name}, {label}" for name, _, _ in fields for label in labels)
-    lines = [f"# {env} {scheduler}: {labels[0]} against {labels[1]}", "",
-             f"Budget {budget:,} env steps; seeds {sorted(a)} and {sorted(b)}.", "",
-             f"| seed | {head} |", "|---|" + "---|" * (2 * len(fields))]
+    lines = [
+        f"# {env} {scheduler}: {labels[0]} against {labels[1]}",
+        "",
+        f"Budget {budget:,} env steps; seeds {sorted(a)} and {sorted(b)}.",
+        "",
+        f"| seed | {head} |",
+        "|---|" + "---|" * (2 * len(fields)),
+    ]
 
     def cell(run: Run | None, key: str, fmt: str) -> str:
         value = None if run is None else run.summary.get(key)
@@ -51,11 +62,17 @@ def compare(a: dict[int, Run], b: dict[int, Run], labels: tuple[str, str]) -> st
             values = [r.summary[key] for r in side.values() if r.summary.get(key) is not None]
             summary.append("{:.1f} ± {:.1f}".format(*mean_se(values)) if values else "–")
     lines.append(f"| mean ± SE | {' | '.join(summary)} |")
-    finals = [[r.summary["final_return_mean"] for r in side.values() if r.summary.get("final_return_mean") is not None]
-              for side in (a, b)]
+    finals = [
+        [r.summary["final_return_mean"] for r in side.values() if r.summary.get("final_return_mean") is not None]
+        for side in (a, b)
+    ]
     p = welch_p_value(*finals)
-    lines += ["", f"Final return, Welch's two-sided t-test: p = {p:.3g}." if p is not None
-              else "Final return: too few seeds for a t-test."]
+    lines += [
+        "",
+        f"Final return, Welch's two-sided t-test: p = {p:.3g}."
+        if p is not None
+        else "Final return: too few seeds for a t-test.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -74,18 +91,26 @@ def main(argv: list[str] | None = None) -> None:
         if args.seeds:
             for label, side, d in zip(args.labels, (a, b), (args.a, args.b)):
                 if missing := sorted(set(args.seeds) - set(side)):
-                    raise ValueError(f"--seeds {' '.join(map(str, missing))}: no such run in {d} "
-                                     f"({label}; it has seeds {sorted(side)})")
+                    raise ValueError(
+                        f"--seeds {' '.join(map(str, missing))}: no such run in {d} "
+                        f"({label}; it has seeds {sorted(side)})"
+                    )
             a, b = ({seed: side[seed] for seed in args.seeds} for side in (a, b))
         if next(iter(a.values())).key != next(iter(b.values())).key:
-            raise ValueError(f"the two sets differ in env, scheduler or budget: {next(iter(a.values())).key} "
-                             f"against {next(iter(b.values())).key}")
+            raise ValueError(
+                f"the two sets differ in env, scheduler or budget: {next(iter(a.values())).key} "
+                f"against {next(iter(b.values())).key}"
+            )
         text = compare(a, b, tuple(args.labels))
     except ValueError as error:
         print(f"compare_runs: error: {error}", file=sys.stderr)
         sys.exit(2)
-    write_markdown(text, "python benchmarks/compare_runs.py " + " ".join(
-        f'"{x}"' if " " in x else x for x in (argv if argv is not None else sys.argv[1:])), args.out)
+    write_markdown(
+        text,
+        "python benchmarks/compare_runs.py "
+        + " ".join(f'"{x}"' if " " in x else x for x in (argv if argv is not None else sys.argv[1:])),
+        args.out,
+    )
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ differently, so scores drift apart slowly).
 
 Writes ``<out>.json`` and ``<out>.md``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -51,56 +52,84 @@ def main() -> None:
         env_fn = functools.partial(make_env, env, **make_env_kwargs(env, nthread=2))
         design = get_design_space(env).default
         base = ppo_config(env)
-        trainers = {name: PPOTrainer(env_fn, dataclasses.replace(base, compile=name == "compiled"), seed=0)
-                    for name in ("eager", "compiled")}
+        trainers = {
+            name: PPOTrainer(env_fn, dataclasses.replace(base, compile=name == "compiled"), seed=0)
+            for name in ("eager", "compiled")
+        }
         for repeat in range(args.repeats):
             for name, trainer in trainers.items():
                 tick = time.perf_counter()
                 result = trainer.train(design, args.steps)
                 wall = time.perf_counter() - tick
-                row = {"env": env, "mode": name, "trial": repeat, "wall_s": wall, "update_s": result.update_time_s,
-                       "steps": result.steps, "steps_per_s": result.steps / wall,
-                       "update_ms_per_minibatch": 1e3 * result.update_time_s / minibatch_steps(trainer.config, result),
-                       "score": result.score}
+                row = {
+                    "env": env,
+                    "mode": name,
+                    "trial": repeat,
+                    "wall_s": wall,
+                    "update_s": result.update_time_s,
+                    "steps": result.steps,
+                    "steps_per_s": result.steps / wall,
+                    "update_ms_per_minibatch": 1e3 * result.update_time_s / minibatch_steps(trainer.config, result),
+                    "score": result.score,
+                }
                 rows.append(row)
                 print(json.dumps(row), flush=True)
     summary = []
     for env in args.envs:
-        warm = {m: [r for r in rows if r["env"] == env and r["mode"] == m and r["trial"] > 0]
-                for m in ("eager", "compiled")}
+        warm = {
+            m: [r for r in rows if r["env"] == env and r["mode"] == m and r["trial"] > 0] for m in ("eager", "compiled")
+        }
         first = next(r for r in rows if r["env"] == env and r["mode"] == "compiled" and r["trial"] == 0)
         eager_first = next(r for r in rows if r["env"] == env and r["mode"] == "eager" and r["trial"] == 0)
 
         def mean(m, key):
             return statistics.fmean(r[key] for r in warm[m])
 
-        summary.append({
-            "env": env,
-            "eager_update_ms": mean("eager", "update_ms_per_minibatch"),
-            "compiled_update_ms": mean("compiled", "update_ms_per_minibatch"),
-            "eager_steps_per_s": mean("eager", "steps_per_s"),
-            "compiled_steps_per_s": mean("compiled", "steps_per_s"),
-            "compile_overhead_s": first["wall_s"] - eager_first["wall_s"],
-        })
+        summary.append(
+            {
+                "env": env,
+                "eager_update_ms": mean("eager", "update_ms_per_minibatch"),
+                "compiled_update_ms": mean("compiled", "update_ms_per_minibatch"),
+                "eager_steps_per_s": mean("eager", "steps_per_s"),
+                "compiled_steps_per_s": mean("compiled", "steps_per_s"),
+                "compile_overhead_s": first["wall_s"] - eager_first["wall_s"],
+            }
+        )
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {torch.__version__}"
-    lines = ["# ppo.compile against eager", "", f"`python -m benchmarks.compile_update "
-             f"--envs {' '.join(args.envs)} --steps {args.steps} --repeats {args.repeats}` on {machine}, "
-             "1 torch thread. Warm trials only (the first compiled trial holds the compile).", "",
-             "| env | update ms / minibatch, eager | compiled | speed-up | env steps/s, eager | compiled | "
-             "speed-up | compile overhead (s) |", "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# ppo.compile against eager",
+        "",
+        f"`python -m benchmarks.compile_update "
+        f"--envs {' '.join(args.envs)} --steps {args.steps} --repeats {args.repeats}` on {machine}, "
+        "1 torch thread. Warm trials only (the first compiled trial holds the compile).",
+        "",
+        "| env | update ms / minibatch, eager | compiled | speed-up | env steps/s, eager | compiled | "
+        "speed-up | compile overhead (s) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for s in summary:
-        lines.append(f"| {s['env']} | {s['eager_update_ms']:.2f} | {s['compiled_update_ms']:.2f} | "
-                     f"{s['eager_update_ms'] / s['compiled_update_ms']:.2f}x | {s['eager_steps_per_s']:,.0f} | "
-                     f"{s['compiled_steps_per_s']:,.0f} | {s['compiled_steps_per_s'] / s['eager_steps_per_s']:.2f}x | "
-                     f"{s['compile_overhead_s']:.1f} |")
-    lines += ["", "Every trial:", "", "| env | mode | trial | wall s | update s | steps/s | update ms/minibatch | "
-              "score |", "|---|---|---|---|---|---|---|---|"]
+        lines.append(
+            f"| {s['env']} | {s['eager_update_ms']:.2f} | {s['compiled_update_ms']:.2f} | "
+            f"{s['eager_update_ms'] / s['compiled_update_ms']:.2f}x | {s['eager_steps_per_s']:,.0f} | "
+            f"{s['compiled_steps_per_s']:,.0f} | {s['compiled_steps_per_s'] / s['eager_steps_per_s']:.2f}x | "
+            f"{s['compile_overhead_s']:.1f} |"
+        )
+    lines += [
+        "",
+        "Every trial:",
+        "",
+        "| env | mode | trial | wall s | update s | steps/s | update ms/minibatch | score |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['env']} | {r['mode']} | {r['trial']} | {r['wall_s']:.1f} | {r['update_s']:.1f} | "
-                     f"{r['steps_per_s']:,.0f} | {r['update_ms_per_minibatch']:.2f} | {r['score']:.1f} |")
+        lines.append(
+            f"| {r['env']} | {r['mode']} | {r['trial']} | {r['wall_s']:.1f} | {r['update_s']:.1f} | "
+            f"{r['steps_per_s']:,.0f} | {r['update_ms_per_minibatch']:.2f} | {r['score']:.1f} |"
+        )
     Path(args.out + ".md").write_text("\n".join(lines) + "\n")
-    Path(args.out + ".json").write_text(json.dumps({"machine": machine, "args": vars(args), "summary": summary,
-                                                    "trials": rows}, indent=2) + "\n")
+    Path(args.out + ".json").write_text(
+        json.dumps({"machine": machine, "args": vars(args), "summary": summary, "trials": rows}, indent=2) + "\n"
+    )
     print("\n".join(lines))
 
 

@@ -10,6 +10,7 @@ plays ``--episodes`` episodes of the best design under ``best_policy.pt`` both w
 and writes the returns and episode lengths beside the run's own two numbers (markdown and JSON). ``--labels``
 names the group of each run dir (say the setting it was run with); a mean per group ends the table.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -56,36 +57,58 @@ def play(env, actor, episodes: int, mode: ExplorationType, seed: int) -> tuple[l
 
 def evaluate_run(run_dir: str, episodes: int, seed: int) -> dict:
     summary, _, env, actor = load_best_policy(run_dir, num_envs=episodes, seed=seed)
-    row = {"run": str(run_dir), "seed": summary["seed"], "best_score": summary["best_score"],
-           "final_return_mean": summary["final_return_mean"]}
+    row = {
+        "run": str(run_dir),
+        "seed": summary["seed"],
+        "best_score": summary["best_score"],
+        "final_return_mean": summary["final_return_mean"],
+    }
     for name, mode in MODES.items():
         returns, lengths, scale = play(env, actor, episodes, mode, seed)
-        row[name] = {"return_mean": statistics.fmean(returns), "return_std": statistics.pstdev(returns),
-                     "length_mean": statistics.fmean(lengths), "action_scale": scale}
+        row[name] = {
+            "return_mean": statistics.fmean(returns),
+            "return_std": statistics.pstdev(returns),
+            "length_mean": statistics.fmean(lengths),
+            "action_scale": scale,
+        }
     env.close()
     return row
 
 
 def to_markdown(rows: list[dict], labels: list[str], episodes: int, command: str) -> str:
-    lines = ["# Best policies: mode actions against sampled actions", "", f"Produced by `{command}`.", "",
-             f"{episodes} episodes each way, from the same start states; `best_score` is the run's training score "
-             "(sampled actions), `final_return` its 10 deterministic episodes.", "",
-             "| group | seed | best training score | final return | mode actions | sampled actions | "
-             "mode length | sampled length | action scale (sampled) |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Best policies: mode actions against sampled actions",
+        "",
+        f"Produced by `{command}`.",
+        "",
+        f"{episodes} episodes each way, from the same start states; `best_score` is the run's training score "
+        "(sampled actions), `final_return` its 10 deterministic episodes.",
+        "",
+        "| group | seed | best training score | final return | mode actions | sampled actions | "
+        "mode length | sampled length | action scale (sampled) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for label, row in zip(labels, rows):
-        lines.append(f"| {label} | {row['seed']} | {row['best_score']:.1f} | {row['final_return_mean']:.1f} | "
-                     f"{row['mode']['return_mean']:.1f} ± {row['mode']['return_std']:.1f} | "
-                     f"{row['sampled']['return_mean']:.1f} ± {row['sampled']['return_std']:.1f} | "
-                     f"{row['mode']['length_mean']:.0f} | {row['sampled']['length_mean']:.0f} | "
-                     f"{row['sampled']['action_scale']:.3f} |")
-    lines += ["", "| group | runs | best training score | mode actions | sampled actions | action scale (sampled) |",
-              "|---|---|---|---|---|---|"]
+        lines.append(
+            f"| {label} | {row['seed']} | {row['best_score']:.1f} | {row['final_return_mean']:.1f} | "
+            f"{row['mode']['return_mean']:.1f} ± {row['mode']['return_std']:.1f} | "
+            f"{row['sampled']['return_mean']:.1f} ± {row['sampled']['return_std']:.1f} | "
+            f"{row['mode']['length_mean']:.0f} | {row['sampled']['length_mean']:.0f} | "
+            f"{row['sampled']['action_scale']:.3f} |"
+        )
+    lines += [
+        "",
+        "| group | runs | best training score | mode actions | sampled actions | action scale (sampled) |",
+        "|---|---|---|---|---|---|",
+    ]
     for label in dict.fromkeys(labels):
         group = [row for lab, row in zip(labels, rows) if lab == label]
-        cells = [mean_se([r["best_score"] for r in group]),
-                 mean_se([r["mode"]["return_mean"] for r in group]),
-                 mean_se([r["sampled"]["return_mean"] for r in group]),
-                 mean_se([r["sampled"]["action_scale"] for r in group])]
+        cells = [
+            mean_se([r["best_score"] for r in group]),
+            mean_se([r["mode"]["return_mean"] for r in group]),
+            mean_se([r["sampled"]["return_mean"] for r in group]),
+            mean_se([r["sampled"]["action_scale"] for r in group]),
+        ]
         text = ["{:.1f} ± {:.1f}".format(*c) for c in cells[:3]] + ["{:.3f} ± {:.3f}".format(*cells[3])]
         lines.append(f"| {label} | {len(group)} | " + " | ".join(text) + " |")
     return "\n".join(lines) + "\n"
@@ -115,7 +138,8 @@ def main(argv=None) -> None:
     if args.out:
         Path(args.out).with_suffix(".md").write_text(text)
         Path(args.out).with_suffix(".json").write_text(
-            json.dumps({"command": command, "rows": [dict(r, group=g) for g, r in zip(labels, rows)]}, indent=2) + "\n")
+            json.dumps({"command": command, "rows": [dict(r, group=g) for g, r in zip(labels, rows)]}, indent=2) + "\n"
+        )
 
 
 if __name__ == "__main__":

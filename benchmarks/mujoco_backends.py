@@ -36,9 +36,9 @@ from pathlib import Path
 
 import gymnasium
 import mujoco
-from mujoco import rollout as mj_rollout
 import numpy as np
 import torch
+from mujoco import rollout as mj_rollout
 from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.envs.utils import RandomPolicy
@@ -61,9 +61,9 @@ LOOP = "mj_step loop (the batched env's)"
 NOTES = [
     "Reading:",
     "",
-    "* `backend=\"batched\"` runs the physics row's `mj_step` loop, copies the fields it needs into "
+    '* `backend="batched"` runs the physics row\'s `mj_step` loop, copies the fields it needs into '
     "stacked arrays and computes observations, rewards and terminations with numpy; "
-    "\"batched / physics\" is its bare `env.step` rate over the loop's. Through the Collector, "
+    '"batched / physics" is its bare `env.step` rate over the loop\'s. Through the Collector, '
     "TorchRL's per-step work (policy `spec.rand`, `step_mdp`, the partial reset that a random policy "
     "triggers on nearly every step: ~1-2 ms per step in a profile) is the same for every backend and "
     "caps the gain; a trained policy resets less often.",
@@ -85,7 +85,10 @@ def collect(name: str, n: int, kwargs: dict, batches: int) -> tuple[float, float
     env = make_env(name, num_envs=n, seed=0, **kwargs)
     fpb = n * 50
     collector = Collector(
-        env, RandomPolicy(env.full_action_spec), frames_per_batch=fpb, total_frames=fpb * (batches + 1),
+        env,
+        RandomPolicy(env.full_action_spec),
+        frames_per_batch=fpb,
+        total_frames=fpb * (batches + 1),
         auto_register_policy_transforms=False,
     )
     it = iter(collector)
@@ -251,12 +254,14 @@ def main() -> None:
         "Collected frames per second: `make_env(name, num_envs=N, seed=0, ...)` (with `DesignConditioning`, "
         f"default design), `Collector` with `RandomPolicy`, `frames_per_batch = 50 N`, {args.batches} timed "
         "batches after a warm-up batch.",
-        coll, labels,
+        coll,
+        labels,
     )
     lines += _table(
         f"Bare `env.step` of the base env, env steps per second ({args.physics_steps} steps, no collector, no "
         "resets: `terminate_when_unhealthy=False`).",
-        bare, labels,
+        bare,
+        labels,
         extra=("batched / physics loop (CPU)", lambda name, n, r: f"{r['batched'][1] / phys[(name, n)][LOOP][1]:.2f}"),
     )
     lines += [

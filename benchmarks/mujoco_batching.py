@@ -21,6 +21,7 @@ the machine spreads over all of them) and its construction time:
 
 A plain Python loop over N gymnasium envs (no TorchRL) gives the ceiling.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -152,13 +153,15 @@ def main() -> None:
         )
         for label, rs in runs.items()
     ]
-    rows.append((
-        "plain loop over N gymnasium envs, no TorchRL (ceiling)",
-        statistics.median(c[0] for c in ceilings),
-        max(c[0] for c in ceilings),
-        statistics.median(c[1] for c in ceilings),
-        None,
-    ))
+    rows.append(
+        (
+            "plain loop over N gymnasium envs, no TorchRL (ceiling)",
+            statistics.median(c[0] for c in ceilings),
+            max(c[0] for c in ceilings),
+            statistics.median(c[1] for c in ceilings),
+            None,
+        )
+    )
     best_cpu = max(r[3] for r in rows[:-1] if r[3] is not None)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     lines = [
@@ -180,8 +183,11 @@ def main() -> None:
         "|---|---|---|---|---|---|---|",
     ]
     per_env = {
-        "SerialEnv": "yes", "ParallelEnv": "yes", "SyncVectorEnv": "yes (equal spaces)",
-        "MujocoDesignEnv": "yes", "plain loop": "-",
+        "SerialEnv": "yes",
+        "ParallelEnv": "yes",
+        "SyncVectorEnv": "yes (equal spaces)",
+        "MujocoDesignEnv": "yes",
+        "plain loop": "-",
     }
     for label, rate, top, cpu, built in rows:
         support = next(v for k, v in per_env.items() if k in label)

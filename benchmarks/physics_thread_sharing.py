@@ -13,6 +13,7 @@ minibatch steps (a 3x64 MLP's forward and backward on 256 samples, one torch thr
 does. The repeats visit the four cases in turn; each figure is the median over them of collected env steps
 per second.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -34,8 +35,15 @@ from ecode.upn.collector import FastCollector
 def busy_update(stop) -> None:
     """A stand-in for the PPO update: minibatch steps of a 3x64 MLP until ``stop`` is set."""
     torch.set_num_threads(1)
-    net = torch.nn.Sequential(torch.nn.Linear(20, 64), torch.nn.Tanh(), torch.nn.Linear(64, 64), torch.nn.Tanh(),
-                              torch.nn.Linear(64, 64), torch.nn.Tanh(), torch.nn.Linear(64, 7))
+    net = torch.nn.Sequential(
+        torch.nn.Linear(20, 64),
+        torch.nn.Tanh(),
+        torch.nn.Linear(64, 64),
+        torch.nn.Tanh(),
+        torch.nn.Linear(64, 64),
+        torch.nn.Tanh(),
+        torch.nn.Linear(64, 7),
+    )
     opt = torch.optim.Adam(net.parameters(), lr=1e-4)
     x = torch.randn(256, 20)
     while not stop.is_set():
@@ -99,24 +107,37 @@ def main() -> None:
     parser.add_argument("--out", default="benchmarks/results/physics_thread_sharing")
     args = parser.parse_args()
     results = {name: measure(name, args.batches, args.repeats) for name in args.envs}
-    machine = (f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python "
-               f"{platform.python_version()}, torch {torch.__version__}; load average at the end "
-               f"{os.getloadavg()[0]:.2f}")
+    machine = (
+        f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python "
+        f"{platform.python_version()}, torch {torch.__version__}; load average at the end "
+        f"{os.getloadavg()[0]:.2f}"
+    )
     command = "python benchmarks/physics_thread_sharing.py " + " ".join(
-        [f"--envs {' '.join(args.envs)}", f"--batches {args.batches}", f"--repeats {args.repeats}"])
-    lines = ["# Physics threads: sub-envs drawn one by one against fixed halves", "", f"Machine: {machine}.", "",
-             f"Produced by `{command}`.", "",
-             "FastCollector env steps per second (64 sub-envs, `nthread=2`), median of the repeats; "
-             "\"busy core\": a second process runs PPO-sized minibatch steps all the time.", "",
-             "| env | drawn, idle | halves, idle | drawn, busy core | halves, busy core | drawn / halves, busy core |",
-             "|---|---|---|---|---|---|"]
+        [f"--envs {' '.join(args.envs)}", f"--batches {args.batches}", f"--repeats {args.repeats}"]
+    )
+    lines = [
+        "# Physics threads: sub-envs drawn one by one against fixed halves",
+        "",
+        f"Machine: {machine}.",
+        "",
+        f"Produced by `{command}`.",
+        "",
+        "FastCollector env steps per second (64 sub-envs, `nthread=2`), median of the repeats; "
+        '"busy core": a second process runs PPO-sized minibatch steps all the time.',
+        "",
+        "| env | drawn, idle | halves, idle | drawn, busy core | halves, busy core | drawn / halves, busy core |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, r in results.items():
-        lines.append(f"| {name} | {r['drawn, idle']:,.0f} | {r['halves, idle']:,.0f} | {r['drawn, busy core']:,.0f} "
-                     f"| {r['halves, busy core']:,.0f} | {r['drawn, busy core'] / r['halves, busy core']:.2f} |")
+        lines.append(
+            f"| {name} | {r['drawn, idle']:,.0f} | {r['halves, idle']:,.0f} | {r['drawn, busy core']:,.0f} "
+            f"| {r['halves, busy core']:,.0f} | {r['drawn, busy core'] / r['halves, busy core']:.2f} |"
+        )
     out = Path(args.out)
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    out.with_suffix(".json").write_text(json.dumps({"machine": machine, "command": command, "results": results},
-                                                   indent=2) + "\n")
+    out.with_suffix(".json").write_text(
+        json.dumps({"machine": machine, "command": command, "results": results}, indent=2) + "\n"
+    )
     print("\n".join(lines))
 
 

@@ -17,6 +17,7 @@ Example (the Humanoid initial action noise, ``benchmarks/results/humanoid_init_s
         --settings '{"init_scale": 1.0, "overlap": true}' '{"init_scale": 0.3, "overlap": true}' \
         --out benchmarks/results/humanoid_init_scale
 """
+
 from __future__ import annotations
 
 import argparse
@@ -53,8 +54,13 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--backend", default="batched")
     parser.add_argument("--nthread", type=int, default=1, help="physics threads of the batched backend")
-    parser.add_argument("--settings", nargs="+", type=json.loads, default=SETTINGS,
-                        help="PPOConfig fields to set, one JSON object per setting")
+    parser.add_argument(
+        "--settings",
+        nargs="+",
+        type=json.loads,
+        default=SETTINGS,
+        help="PPOConfig fields to set, one JSON object per setting",
+    )
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "ppo_settings"))
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -82,34 +88,55 @@ def main() -> None:
             steps += done
             scores.append(last.score)
             curves.append(curve)
-        row = {**{k: getattr(cfg, k) for k in keys}, "seeds": args.seeds, "steps_per_seed": steps // len(args.seeds), "steps_per_s": steps / wall,
-               "update_share": update / wall, "scores": scores, "score_mean": statistics.mean(scores),
-               "score_std": statistics.pstdev(scores),
-               "curve": [statistics.mean(trial) for trial in zip(*curves)]}
+        row = {
+            **{k: getattr(cfg, k) for k in keys},
+            "seeds": args.seeds,
+            "steps_per_seed": steps // len(args.seeds),
+            "steps_per_s": steps / wall,
+            "update_share": update / wall,
+            "scores": scores,
+            "score_mean": statistics.mean(scores),
+            "score_std": statistics.pstdev(scores),
+            "curve": [statistics.mean(trial) for trial in zip(*curves)],
+        }
         rows.append(row)
         print(json.dumps(row), flush=True)
-    machine = (f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python {platform.python_version()}, "
-               f"one torch thread; load average at the end {os.getloadavg()[0]:.2f}")
-    command = (f"python -m benchmarks.ppo_settings --env {args.env} --steps {args.steps} "
-               f"--seeds {' '.join(map(str, args.seeds))} --backend {args.backend} --nthread {args.nthread}")
+    machine = (
+        f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python {platform.python_version()}, "
+        f"one torch thread; load average at the end {os.getloadavg()[0]:.2f}"
+    )
+    command = (
+        f"python -m benchmarks.ppo_settings --env {args.env} --steps {args.steps} "
+        f"--seeds {' '.join(map(str, args.seeds))} --backend {args.backend} --nthread {args.nthread}"
+    )
     if args.settings is not SETTINGS:
         command += " --settings " + " ".join(f"'{json.dumps(setting)}'" for setting in args.settings)
     out = Path(args.out)
-    out.with_suffix(".json").write_text(json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2) + "\n")
-    lines = [f"# PPO update settings on {args.env} (default design, {args.steps:,} steps per seed)", "",
-             f"Machine: {machine}.", "",
-             f"Produced by `{command}`; other settings from `conf/ppo/{args.env}.yaml`. Score: mean return of the "
-             f"last 10 training episodes of the last 45k-step trial, mean ± std over {len(args.seeds)} seeds.", "",
-             "| " + " | ".join(COLUMNS.get(k, k) for k in keys) + " | env steps / s | time in updates | score | per seed |",
-             "|---" * (len(keys) + 4) + "|"]
+    out.with_suffix(".json").write_text(
+        json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2) + "\n"
+    )
+    lines = [
+        f"# PPO update settings on {args.env} (default design, {args.steps:,} steps per seed)",
+        "",
+        f"Machine: {machine}.",
+        "",
+        f"Produced by `{command}`; other settings from `conf/ppo/{args.env}.yaml`. Score: mean return of the "
+        f"last 10 training episodes of the last 45k-step trial, mean ± std over {len(args.seeds)} seeds.",
+        "",
+        "| " + " | ".join(COLUMNS.get(k, k) for k in keys) + " | env steps / s | time in updates | score | per seed |",
+        "|---" * (len(keys) + 4) + "|",
+    ]
     for r in rows:
-        lines.append("| " + " | ".join(str(r[k]).lower() for k in keys) + " | "
-                     f"{r['steps_per_s']:,.0f} | {r['update_share']:.0%} | {r['score_mean']:.1f} ± {r['score_std']:.1f} | "
-                     f"{' / '.join(f'{x:.0f}' for x in r['scores'])} |")
+        lines.append(
+            "| " + " | ".join(str(r[k]).lower() for k in keys) + " | "
+            f"{r['steps_per_s']:,.0f} | {r['update_share']:.0%} | {r['score_mean']:.1f} ± {r['score_std']:.1f} | "
+            f"{' / '.join(f'{x:.0f}' for x in r['scores'])} |"
+        )
     lines += ["", "Score of each 45k-step trial, mean over seeds (a learning curve):", ""]
     for r in rows:
-        lines.append("- " + ", ".join(f"{k}={str(r[k]).lower()}" for k in keys) + ": "
-                     + " ".join(f"{x:.0f}" for x in r["curve"]))
+        lines.append(
+            "- " + ", ".join(f"{k}={str(r[k]).lower()}" for k in keys) + ": " + " ".join(f"{x:.0f}" for x in r["curve"])
+        )
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
 
 

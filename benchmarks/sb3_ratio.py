@@ -18,6 +18,7 @@ the weights and batches it moves between processes).
 
 Needs the ``bench`` extra (``pip install -e ".[bench]"``).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,18 +33,21 @@ from pathlib import Path
 
 import torch
 
+from benchmarks.throughput import GYM_IDS, ROOT, default_settings, make_env_kwargs, ppo_config, sb3_rate
 from ecode.envs import get_design_space, make_env
 from ecode.upn import PPOTrainer
-
-from benchmarks.throughput import GYM_IDS, ROOT, default_settings, make_env_kwargs, ppo_config, sb3_rate
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--envs", nargs="+", default=["hopper"], choices=sorted(GYM_IDS))
     parser.add_argument("--pairs", type=int, default=5)
-    parser.add_argument("--ppo-steps", type=int, default=135_168,
-                        help="steps of each ecode trial (default: ECoDe's largest trial at 2.13M, 27 units)")
+    parser.add_argument(
+        "--ppo-steps",
+        type=int,
+        default=135_168,
+        help="steps of each ecode trial (default: ECoDe's largest trial at 2.13M, 27 units)",
+    )
     parser.add_argument("--sb3-steps", type=int, default=20_000, help="total_timesteps of each SB3 run")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "sb3_ratio"))
     args = parser.parse_args()
@@ -58,8 +62,11 @@ def main() -> None:
         cfg, kwargs = default_settings(env)
         trainer = PPOTrainer(functools.partial(make_env, env, **kwargs), cfg, seed=0)
         # the same work on one core: sequential PPO, one physics thread
-        one_core = PPOTrainer(functools.partial(make_env, env, **make_env_kwargs(env, nthread=1)),
-                              ppo_config(env, sequential=True), seed=0)
+        one_core = PPOTrainer(
+            functools.partial(make_env, env, **make_env_kwargs(env, nthread=1)),
+            ppo_config(env, sequential=True),
+            seed=0,
+        )
         design = get_design_space(env).default
         for t in (trainer, one_core):
             t.train(design, args.ppo_steps)  # the compile, the collector process's start
@@ -68,51 +75,82 @@ def main() -> None:
             alone = one_core.train(design, args.ppo_steps)
             sequential = _rate(alone)
             sb3 = sb3_rate(GYM_IDS[env], args.sb3_steps)
-            row = {"env": env, "pair": pair, "ecode": ecode, "sb3": sb3, "ratio": ecode / sb3,
-                   "one_core": sequential, "ceiling": 2 * sequential, "ceiling_ratio": 2 * sequential / sb3,
-                   "one_core_update_us": 1e6 * alone.update_time_s / alone.steps,
-                   "one_core_collect_us": 1e6 * (alone.wall_time_s - alone.update_time_s) / alone.steps,
-                   "settings": {"overlap": cfg.overlap, "overlap_refresh": cfg.overlap_refresh,
-                                "nthread": kwargs.get("nthread")}}
+            row = {
+                "env": env,
+                "pair": pair,
+                "ecode": ecode,
+                "sb3": sb3,
+                "ratio": ecode / sb3,
+                "one_core": sequential,
+                "ceiling": 2 * sequential,
+                "ceiling_ratio": 2 * sequential / sb3,
+                "one_core_update_us": 1e6 * alone.update_time_s / alone.steps,
+                "one_core_collect_us": 1e6 * (alone.wall_time_s - alone.update_time_s) / alone.steps,
+                "settings": {
+                    "overlap": cfg.overlap,
+                    "overlap_refresh": cfg.overlap_refresh,
+                    "nthread": kwargs.get("nthread"),
+                },
+            }
             rows.append(row)
             print(json.dumps(row), flush=True)
         trainer.close()
         one_core.close()
 
-    machine = (f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python {platform.python_version()}, "
-               f"torch {torch.__version__}, one torch thread; load average at the end {os.getloadavg()[0]:.2f}")
-    command = (f"python -m benchmarks.sb3_ratio --envs {' '.join(args.envs)} --pairs {args.pairs} "
-               f"--ppo-steps {args.ppo_steps} --sb3-steps {args.sb3_steps}")
+    machine = (
+        f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python {platform.python_version()}, "
+        f"torch {torch.__version__}, one torch thread; load average at the end {os.getloadavg()[0]:.2f}"
+    )
+    command = (
+        f"python -m benchmarks.sb3_ratio --envs {' '.join(args.envs)} --pairs {args.pairs} "
+        f"--ppo-steps {args.ppo_steps} --sb3-steps {args.sb3_steps}"
+    )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2)
-                                        + "\n")
-    lines = ["# ecode PPO (each env's defaults) against Stable-Baselines3 PPO, in alternation", "",
-             f"Machine: {machine}.", "", f"Produced by `{command}` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}).",
-             "", "Each pair: one ecode trial of the env's default design with its default settings, the same trial "
-             "as sequential PPO on one core (one physics thread, one torch thread), then one SB3 run (MlpPolicy, "
-             "1 env, its defaults). Env steps per second. The 2-core ceiling is twice the one-core rate: the "
-             "most any split of that work over two cores could reach. Its CPU time per env step splits into "
-             "collection (physics, policy, bookkeeping) and update (advantages and minibatch steps), in µs.", "",
-             "| env | settings | pair | ecode PPO | one core, sequential (collect + update µs per step) "
-             "| 2-core ceiling | SB3 PPO | ecode / SB3 | ceiling / SB3 |", "|---|---|---|---|---|---|---|---|---|"]
+    out.with_suffix(".json").write_text(
+        json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2) + "\n"
+    )
+    lines = [
+        "# ecode PPO (each env's defaults) against Stable-Baselines3 PPO, in alternation",
+        "",
+        f"Machine: {machine}.",
+        "",
+        f"Produced by `{command}` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}).",
+        "",
+        "Each pair: one ecode trial of the env's default design with its default settings, the same trial "
+        "as sequential PPO on one core (one physics thread, one torch thread), then one SB3 run (MlpPolicy, "
+        "1 env, its defaults). Env steps per second. The 2-core ceiling is twice the one-core rate: the "
+        "most any split of that work over two cores could reach. Its CPU time per env step splits into "
+        "collection (physics, policy, bookkeeping) and update (advantages and minibatch steps), in µs.",
+        "",
+        "| env | settings | pair | ecode PPO | one core, sequential (collect + update µs per step) "
+        "| 2-core ceiling | SB3 PPO | ecode / SB3 | ceiling / SB3 |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         s = r["settings"]
-        lines.append(f"| {r['env']} | overlap {s['overlap']}, refresh {s['overlap_refresh']}, nthread {s['nthread']} | "
-                     f"{r['pair']} | {r['ecode']:,.0f} | {r['one_core']:,.0f} ({r['one_core_collect_us']:.1f} + "
-                     f"{r['one_core_update_us']:.1f}) | {r['ceiling']:,.0f} | "
-                     f"{r['sb3']:,.0f} | {r['ratio']:.2f} | {r['ceiling_ratio']:.2f} |")
-    lines += ["", "| env | median ecode PPO | median 2-core ceiling | median SB3 PPO | median ecode / SB3 "
-              "| range of ecode / SB3 | median ceiling / SB3 | range of ceiling / SB3 |",
-              "|---|---|---|---|---|---|---|---|"]
+        lines.append(
+            f"| {r['env']} | overlap {s['overlap']}, refresh {s['overlap_refresh']}, nthread {s['nthread']} | "
+            f"{r['pair']} | {r['ecode']:,.0f} | {r['one_core']:,.0f} ({r['one_core_collect_us']:.1f} + "
+            f"{r['one_core_update_us']:.1f}) | {r['ceiling']:,.0f} | "
+            f"{r['sb3']:,.0f} | {r['ratio']:.2f} | {r['ceiling_ratio']:.2f} |"
+        )
+    lines += [
+        "",
+        "| env | median ecode PPO | median 2-core ceiling | median SB3 PPO | median ecode / SB3 "
+        "| range of ecode / SB3 | median ceiling / SB3 | range of ceiling / SB3 |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for env in args.envs:
         env_rows = [r for r in rows if r["env"] == env]
         ratios, ceilings = [r["ratio"] for r in env_rows], [r["ceiling_ratio"] for r in env_rows]
-        lines.append(f"| {env} | {statistics.median(r['ecode'] for r in env_rows):,.0f} | "
-                     f"{statistics.median(r['ceiling'] for r in env_rows):,.0f} | "
-                     f"{statistics.median(r['sb3'] for r in env_rows):,.0f} | {statistics.median(ratios):.2f} | "
-                     f"{min(ratios):.2f}-{max(ratios):.2f} | {statistics.median(ceilings):.2f} | "
-                     f"{min(ceilings):.2f}-{max(ceilings):.2f} |")
+        lines.append(
+            f"| {env} | {statistics.median(r['ecode'] for r in env_rows):,.0f} | "
+            f"{statistics.median(r['ceiling'] for r in env_rows):,.0f} | "
+            f"{statistics.median(r['sb3'] for r in env_rows):,.0f} | {statistics.median(ratios):.2f} | "
+            f"{min(ratios):.2f}-{max(ratios):.2f} | {statistics.median(ceilings):.2f} | "
+            f"{min(ceilings):.2f}-{max(ceilings):.2f} |"
+        )
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
 
 

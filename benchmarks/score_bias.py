@@ -23,6 +23,7 @@ of every sub-env's first episode (each starts at a reset, so for a fixed policy 
 The policy does not learn during the replay, so this measures the estimators' bias alone, not the lag of a score
 behind a learning policy.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,7 +37,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from ecode.render import load_best_policy
 from ecode.report import mean_se
-from ecode.upn.trainer import _with_room  # ppo.score=train_started's choice of episodes
+from ecode.upn.scoring import episodes_with_room  # ppo.score=train_started's choice of episodes
 
 ESTIMATORS = ("last 10", "second half", "all", "started")
 
@@ -56,17 +57,20 @@ def episodes(reward: torch.Tensor, done: torch.Tensor) -> list[tuple[int, int, i
 
 def estimates(ends: list[tuple[int, int, int, float]], steps: int, limit: int) -> dict[str, float | None]:
     """Each estimator's value for one trial's finished episodes (None where no episode qualifies)."""
+
     def mean(values):
         return statistics.fmean(values) if values else None
 
     first = {}
     for _, _, env, ret in ends:
         first.setdefault(env, ret)
-    return {"last 10": mean([r for *_, r in ends[-10:]]),
-            "second half": mean([r for t, *_, r in ends if t >= steps // 2]),
-            "all": mean([r for *_, r in ends]),
-            "started": mean(_with_room([(start, r) for _, start, _, r in ends], steps - limit, 10)),
-            "first episodes": mean(list(first.values()))}
+    return {
+        "last 10": mean([r for *_, r in ends[-10:]]),
+        "second half": mean([r for t, *_, r in ends if t >= steps // 2]),
+        "all": mean([r for *_, r in ends]),
+        "started": mean(episodes_with_room([(start, r) for _, start, _, r in ends], steps - limit, 10)),
+        "first episodes": mean(list(first.values())),
+    }
 
 
 @torch.no_grad()
@@ -106,12 +110,17 @@ def main(argv=None) -> None:
     shapes = args.shape or [(5, 1001), (64, 2112)]
     torch.set_num_threads(1)
     command = "python benchmarks/score_bias.py " + " ".join(sys.argv[1:] if argv is None else argv)
-    lines = ["# Training-score estimators against the policy's return (fixed policy, sampled actions)", "",
-             f"Produced by `{command}`.", "",
-             "Mean ± SE over the repeats; `first episodes` (each sub-env's first episode, from a reset) is the "
-             "unbiased reference. Bias = estimator − reference.", "",
-             "| run | trial shape | first episodes | " + " | ".join(ESTIMATORS) + " |",
-             "|---|---|---|" + "---|" * len(ESTIMATORS)]
+    lines = [
+        "# Training-score estimators against the policy's return (fixed policy, sampled actions)",
+        "",
+        f"Produced by `{command}`.",
+        "",
+        "Mean ± SE over the repeats; `first episodes` (each sub-env's first episode, from a reset) is the "
+        "unbiased reference. Bias = estimator − reference.",
+        "",
+        "| run | trial shape | first episodes | " + " | ".join(ESTIMATORS) + " |",
+        "|---|---|---|" + "---|" * len(ESTIMATORS),
+    ]
     rows = []
     for run in args.runs:
         for num_envs, steps in shapes:
@@ -120,8 +129,13 @@ def main(argv=None) -> None:
             for name in ("first episodes", *ESTIMATORS):
                 values = [t[name] for t in trials if t[name] is not None]
                 cells[name] = mean_se(values) if values else None
-            row = {"run": run, "num_envs": num_envs, "steps": steps, "trials": trials,
-                   "mean_se": {k: list(v) if v else None for k, v in cells.items()}}
+            row = {
+                "run": run,
+                "num_envs": num_envs,
+                "steps": steps,
+                "trials": trials,
+                "mean_se": {k: list(v) if v else None for k, v in cells.items()},
+            }
             rows.append(row)
             print(json.dumps(row["mean_se"]), flush=True)
             ref = cells["first episodes"][0] if cells["first episodes"] else None
@@ -133,8 +147,11 @@ def main(argv=None) -> None:
                 text = f"{cell[0]:.1f} ± {cell[1]:.1f}"
                 return text if ref is None or name == "first episodes" else f"{text} ({cell[0] - ref:+.0f})"
 
-            lines.append(f"| {Path(run).name} ({Path(run).parent.name}) | {num_envs}x{steps} | "
-                         + " | ".join(fmt(n) for n in ("first episodes", *ESTIMATORS)) + " |")
+            lines.append(
+                f"| {Path(run).name} ({Path(run).parent.name}) | {num_envs}x{steps} | "
+                + " | ".join(fmt(n) for n in ("first episodes", *ESTIMATORS))
+                + " |"
+            )
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:

@@ -30,6 +30,7 @@ For each env, in one run on this machine, it measures (env steps per second):
 Writes ``<out>.json`` and ``<out>.md`` with the ratios ecode/SB3 and ecode/physics and, for the env's
 defaults, issue 4's targets and whether this run met them.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -53,8 +54,14 @@ from ecode.upn import PPOConfig, PPOTrainer, make_upn
 from ecode.upn.collector import FastCollector
 
 ROOT = Path(__file__).resolve().parents[1]
-GYM_IDS = {"cartpole": "CartPole-v1", "acrobot": "Acrobot-v1", "hopper": "Hopper-v5", "walker2d": "Walker2d-v5",
-           "ant": "Ant-v5", "humanoid": "Humanoid-v5"}
+GYM_IDS = {
+    "cartpole": "CartPole-v1",
+    "acrobot": "Acrobot-v1",
+    "hopper": "Hopper-v5",
+    "walker2d": "Walker2d-v5",
+    "ant": "Ant-v5",
+    "humanoid": "Humanoid-v5",
+}
 
 
 CLASSIC_CONTROL = ("cartpole", "acrobot")  # torch-native envs: no MuJoCo backend, the classic-control PPO set
@@ -70,8 +77,13 @@ def make_env_kwargs(env: str, backend: str = "batched", nthread: int = 1) -> dic
 
 # Issue 4's end-to-end PPO targets on this 2-core machine: env steps/s, and for Hopper also the multiple of SB3's
 # rate and the share of the 2-core physics limit.
-TARGETS = {"cartpole": {"steps_per_s": 70_000}, "hopper": {"steps_per_s": 10_000, "vs_sb3": 11, "vs_physics": 0.35},
-           "walker2d": {"steps_per_s": 7_000}, "ant": {"steps_per_s": 3_000}, "humanoid": {"steps_per_s": 3_000}}
+TARGETS = {
+    "cartpole": {"steps_per_s": 70_000},
+    "hopper": {"steps_per_s": 10_000, "vs_sb3": 11, "vs_physics": 0.35},
+    "walker2d": {"steps_per_s": 7_000},
+    "ant": {"steps_per_s": 3_000},
+    "humanoid": {"steps_per_s": 3_000},
+}
 
 
 def ppo_config(env: str, sequential: bool = True) -> PPOConfig:
@@ -101,8 +113,11 @@ def targets_met(env: str, rate: float, vs_sb3: float | None, vs_physics: float |
     target = TARGETS.get(env)
     if target is None or ("vs_sb3" in target and vs_sb3 is None):
         return None
-    return (rate >= target["steps_per_s"] and (vs_sb3 or 0) >= target.get("vs_sb3", 0)
-            and (vs_physics or 0) >= target.get("vs_physics", 0))
+    return (
+        rate >= target["steps_per_s"]
+        and (vs_sb3 or 0) >= target.get("vs_sb3", 0)
+        and (vs_physics or 0) >= target.get("vs_physics", 0)
+    )
 
 
 def target_text(env: str) -> str:
@@ -160,15 +175,21 @@ def gymnasium_rate(gym_id: str, steps: int) -> float:
 
 def collect_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict, fast: bool) -> float:
     env = make_env(env_name, num_envs=cfg.num_envs, seed=0, **env_kwargs)
-    actor, _ = make_upn(env.observation_spec, env.full_action_spec["action"], hidden_sizes=cfg.hidden_sizes,
-                        normalize_observations=cfg.normalize_observations, init_scale=cfg.init_scale)
+    actor, _ = make_upn(env.observation_spec, env.full_action_spec["action"], **cfg.network_kwargs())
     rollout = max(64, cfg.frames_per_batch // cfg.num_envs)
     batches = 1 + -(-steps // (rollout * cfg.num_envs))
     if fast:
         collector = FastCollector(env, actor, rollout_length=rollout, iterations=batches)
     else:
-        collector = Collector(env, actor, frames_per_batch=rollout * cfg.num_envs, total_frames=-1,
-                              auto_register_policy_transforms=False, trust_policy=True, track_traj_ids=False)
+        collector = Collector(
+            env,
+            actor,
+            frames_per_batch=rollout * cfg.num_envs,
+            total_frames=-1,
+            auto_register_policy_transforms=False,
+            trust_policy=True,
+            track_traj_ids=False,
+        )
     it = iter(collector)
     next(it)  # warm-up
     start, done = time.perf_counter(), 0
@@ -191,9 +212,12 @@ def ppo_rate(env_name: str, cfg: PPOConfig, steps: int, env_kwargs: dict) -> dic
         trainer.train(design, steps)
     result = trainer.train(design, steps)
     trainer.close()
-    return {"ppo": result.steps / result.wall_time_s, "ppo_update_share": result.update_time_s / result.wall_time_s,
-            "ppo_num_envs": result.num_envs,
-            "update_ms": 1e3 * result.update_time_s / minibatch_steps(trainer.config, result)}
+    return {
+        "ppo": result.steps / result.wall_time_s,
+        "ppo_update_share": result.update_time_s / result.wall_time_s,
+        "ppo_num_envs": result.num_envs,
+        "update_ms": 1e3 * result.update_time_s / minibatch_steps(trainer.config, result),
+    }
 
 
 def minibatch_steps(cfg: PPOConfig, result) -> int:
@@ -277,10 +301,18 @@ def main() -> None:
     parser.add_argument("--backend", default="batched", help="MuJoCo env backend (make_env's backend=)")
     parser.add_argument("--nthread", type=int, default=2, help="physics threads of the batched backend")
     parser.add_argument("--steps", type=int, default=20_000)
-    parser.add_argument("--ppo-steps", type=int, default=135_168,
-                        help="steps of the end-to-end PPO trial (default: ECoDe's largest trial at 2.13M, 27 units)")
-    parser.add_argument("--repeats", type=int, default=3,
-                        help="the short measurements (all but the PPO trial and SB3) report the best of this many")
+    parser.add_argument(
+        "--ppo-steps",
+        type=int,
+        default=135_168,
+        help="steps of the end-to-end PPO trial (default: ECoDe's largest trial at 2.13M, 27 units)",
+    )
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=3,
+        help="the short measurements (all but the PPO trial and SB3) report the best of this many",
+    )
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "throughput"))
     args = parser.parse_args()
     if args.repeats < 1:
@@ -297,9 +329,13 @@ def main() -> None:
         mujoco_env = env not in CLASSIC_CONTROL
         env_kwargs = make_env_kwargs(env, args.backend, args.nthread)
         cfg = ppo_config(env)
-        row = {"env": env, "num_envs": cfg.num_envs,
-               "backend": (f"{args.backend}, nthread {args.nthread}" if args.backend == "batched" else args.backend)
-               if mujoco_env else "torch (native)"}
+        row = {
+            "env": env,
+            "num_envs": cfg.num_envs,
+            "backend": (f"{args.backend}, nthread {args.nthread}" if args.backend == "batched" else args.backend)
+            if mujoco_env
+            else "torch (native)",
+        }
         if mujoco_env:
             row["physics_1core"] = best(physics_rate, gym_id, args.steps, 1)
             row["physics_2cores"] = best(physics_rate, gym_id, args.steps, 2)
@@ -313,25 +349,34 @@ def main() -> None:
         overlapped = ppo_rate(env, dataclasses.replace(cfg, overlap=True), ppo_steps, overlap_kwargs)
         row["ppo_overlap"], row["ppo_overlap_update_share"] = overlapped["ppo"], overlapped["ppo_update_share"]
         # (overlap, overlap_refresh, nthread) of each measurement, to find the env's defaults among them
-        measured = {(False, False, env_kwargs.get("nthread")): "ppo", (True, False, overlap_kwargs.get("nthread")): "ppo_overlap"}
+        measured = {
+            (False, False, env_kwargs.get("nthread")): "ppo",
+            (True, False, overlap_kwargs.get("nthread")): "ppo_overlap",
+        }
         if mujoco_env and args.backend == "batched":  # the collector's physics on both cores, beside the update
             kwargs_2threads = {**env_kwargs, "nthread": 2}
-            row["ppo_overlap_2threads"] = ppo_rate(env, dataclasses.replace(cfg, overlap=True), ppo_steps,
-                                                   kwargs_2threads)["ppo"]
-            row["ppo_refresh_2threads"] = ppo_rate(env, dataclasses.replace(cfg, overlap=True, overlap_refresh=True),
-                                                   ppo_steps, kwargs_2threads)["ppo"]
+            row["ppo_overlap_2threads"] = ppo_rate(
+                env, dataclasses.replace(cfg, overlap=True), ppo_steps, kwargs_2threads
+            )["ppo"]
+            row["ppo_refresh_2threads"] = ppo_rate(
+                env, dataclasses.replace(cfg, overlap=True, overlap_refresh=True), ppo_steps, kwargs_2threads
+            )["ppo"]
             measured.update({(True, False, 2): "ppo_overlap_2threads", (True, True, 2): "ppo_refresh_2threads"})
         defaults, default_kwargs = default_settings(env, args.backend)
         nthread = default_kwargs.get("nthread")
         key = (defaults.overlap, defaults.overlap and defaults.overlap_refresh, nthread)
-        row["defaults"] = (f"overlap {defaults.overlap}, refresh {defaults.overlap_refresh}"
-                           + (f", nthread {nthread}" if nthread else ""))
+        row["defaults"] = f"overlap {defaults.overlap}, refresh {defaults.overlap_refresh}" + (
+            f", nthread {nthread}" if nthread else ""
+        )
         if key in measured:
             row["ppo_defaults"] = row[measured[key]]
         else:
-            row["ppo_defaults"] = ppo_rate(env, dataclasses.replace(cfg, overlap=defaults.overlap,
-                                                                  overlap_refresh=defaults.overlap_refresh),
-                                           ppo_steps, default_kwargs)["ppo"]
+            row["ppo_defaults"] = ppo_rate(
+                env,
+                dataclasses.replace(cfg, overlap=defaults.overlap, overlap_refresh=defaults.overlap_refresh),
+                ppo_steps,
+                default_kwargs,
+            )["ppo"]
         row["plain_update_ms"] = min(plain_update_ms(env, cfg) for _ in range(args.repeats))
         row["update_ceiling"] = update_ceiling(cfg, row["update_ms"])
         row["compile"] = cfg.compile
@@ -342,63 +387,94 @@ def main() -> None:
         row["overlap_vs_physics_2cores"] = row["ppo_overlap"] / row["physics_2cores"] if mujoco_env else None
         row["defaults_vs_sb3"] = row["ppo_defaults"] / row["sb3_ppo"] if row["sb3_ppo"] else None
         row["defaults_vs_physics_2cores"] = row["ppo_defaults"] / row["physics_2cores"] if mujoco_env else None
-        row["target_met"] = targets_met(env, row["ppo_defaults"], row["defaults_vs_sb3"],
-                                        row["defaults_vs_physics_2cores"])
+        row["target_met"] = targets_met(
+            env, row["ppo_defaults"], row["defaults_vs_sb3"], row["defaults_vs_physics_2cores"]
+        )
         rows.append(row)
         print(json.dumps(row), flush=True)
 
-    machine = (f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python {platform.python_version()}, "
-               f"torch {torch.__version__}, one torch thread; load average at the end {os.getloadavg()[0]:.2f}")
+    machine = (
+        f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python {platform.python_version()}, "
+        f"torch {torch.__version__}, one torch thread; load average at the end {os.getloadavg()[0]:.2f}"
+    )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     command = "python benchmarks/throughput.py " + " ".join(
-        f"--{k} {' '.join(map(str, v)) if isinstance(v, list) else v}" for k, v in vars(args).items()
-        if v is not None and k != "out").replace("--ppo_steps", "--ppo-steps")
-    out.with_suffix(".json").write_text(json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2) + "\n")
+        f"--{k} {' '.join(map(str, v)) if isinstance(v, list) else v}"
+        for k, v in vars(args).items()
+        if v is not None and k != "out"
+    ).replace("--ppo_steps", "--ppo-steps")
+    out.with_suffix(".json").write_text(
+        json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2) + "\n"
+    )
 
     def fmt(x, missing="–"):
         return missing if x is None else (f"{x:,.0f}" if x >= 10 else f"{x:.2f}")
 
-    lines = ["# Throughput (env steps per second)", "", f"Machine: {machine}.", "", f"Produced by `{command}`.", "",
-             "| env | backend | physics 1 core | physics 2 cores | gymnasium step | ecode collect | TorchRL Collector | "
-             "ecode PPO (sub-envs, time in updates) | ecode PPO, `ppo.overlap=true` (time in updates) | "
-             "overlap, collector on 2 physics threads | overlap and refresh, 2 physics threads | SB3 PPO | "
-             "ecode PPO / SB3 (overlap) | ecode PPO / physics 2 cores (overlap) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Throughput (env steps per second)",
+        "",
+        f"Machine: {machine}.",
+        "",
+        f"Produced by `{command}`.",
+        "",
+        "| env | backend | physics 1 core | physics 2 cores | gymnasium step | ecode collect | TorchRL Collector | "
+        "ecode PPO (sub-envs, time in updates) | ecode PPO, `ppo.overlap=true` (time in updates) | "
+        "overlap, collector on 2 physics threads | overlap and refresh, 2 physics threads | SB3 PPO | "
+        "ecode PPO / SB3 (overlap) | ecode PPO / physics 2 cores (overlap) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['env']} | {r['backend']} | {fmt(r.get('physics_1core'))} | {fmt(r.get('physics_2cores'))} | "
-                     f"{fmt(r['gymnasium'])} | {fmt(r['collect'])} | {fmt(r['torchrl_collect'])} | "
-                     f"{fmt(r['ppo'])} ({r['ppo_num_envs']}, {r['ppo_update_share']:.0%}) | "
-                     f"{fmt(r['ppo_overlap'])} ({r['ppo_overlap_update_share']:.0%}) | {fmt(r.get('ppo_overlap_2threads'))} | "
-                     f"{fmt(r.get('ppo_refresh_2threads'))} | "
-                     f"{fmt(r['sb3_ppo'], 'not installed')} | {fmt(r['ppo_vs_sb3'])} ({fmt(r['overlap_vs_sb3'])}) | "
-                     f"{fmt(r['ppo_vs_physics_2cores'])} ({fmt(r['overlap_vs_physics_2cores'])}) |")
-    lines += ["", "With `ppo.overlap=true` the next batch is collected in a second process (physics on one thread) "
-              "while this one updates, so a batch costs about the larger of collection and update, not their sum; "
-              "its time in updates is the share of the trial's wall time that the update ran. The column after it "
-              "gives the collector's physics two threads (`env.nthread=2`), which then share the cores with the "
-              "update; the refresh column also has the collector take the running update's weights after each "
-              "epoch (`ppo.overlap_refresh=true`)."]
-    lines += ["", "The env's defaults (what `python -m ecode.train env=<env>` runs: `conf/ppo/<env>.yaml`, "
-              "`conf/env/<env>.yaml`'s `nthread`) against issue 4's end-to-end targets:", "",
-              "| env | defaults | ecode PPO, defaults | / SB3 PPO | / physics 2 cores | target (issue 4) | met |",
-              "|---|---|---|---|---|---|---|"]
+        lines.append(
+            f"| {r['env']} | {r['backend']} | {fmt(r.get('physics_1core'))} | {fmt(r.get('physics_2cores'))} | "
+            f"{fmt(r['gymnasium'])} | {fmt(r['collect'])} | {fmt(r['torchrl_collect'])} | "
+            f"{fmt(r['ppo'])} ({r['ppo_num_envs']}, {r['ppo_update_share']:.0%}) | "
+            f"{fmt(r['ppo_overlap'])} ({r['ppo_overlap_update_share']:.0%}) | {fmt(r.get('ppo_overlap_2threads'))} | "
+            f"{fmt(r.get('ppo_refresh_2threads'))} | "
+            f"{fmt(r['sb3_ppo'], 'not installed')} | {fmt(r['ppo_vs_sb3'])} ({fmt(r['overlap_vs_sb3'])}) | "
+            f"{fmt(r['ppo_vs_physics_2cores'])} ({fmt(r['overlap_vs_physics_2cores'])}) |"
+        )
+    lines += [
+        "",
+        "With `ppo.overlap=true` the next batch is collected in a second process (physics on one thread) "
+        "while this one updates, so a batch costs about the larger of collection and update, not their sum; "
+        "its time in updates is the share of the trial's wall time that the update ran. The column after it "
+        "gives the collector's physics two threads (`env.nthread=2`), which then share the cores with the "
+        "update; the refresh column also has the collector take the running update's weights after each "
+        "epoch (`ppo.overlap_refresh=true`).",
+    ]
+    lines += [
+        "",
+        "The env's defaults (what `python -m ecode.train env=<env>` runs: `conf/ppo/<env>.yaml`, "
+        "`conf/env/<env>.yaml`'s `nthread`) against issue 4's end-to-end targets:",
+        "",
+        "| env | defaults | ecode PPO, defaults | / SB3 PPO | / physics 2 cores | target (issue 4) | met |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         met = {True: "yes", False: "**no**", None: "–"}[r["target_met"]]
-        lines.append(f"| {r['env']} | {r['defaults']} | {fmt(r['ppo_defaults'])} | {fmt(r['defaults_vs_sb3'])} | "
-                     f"{fmt(r['defaults_vs_physics_2cores'])} | {target_text(r['env'])} | {met} |")
-    lines += ["", "Where the time goes: the PPO update's cost per minibatch step, ecode's (TorchRL's `ClipPPOLoss` "
-              "and modules, `ppo.compile` as configured) against the same step in plain PyTorch, and the env steps/s "
-              "that update cost alone allows (collection free).", "",
-              "| env | ppo.compile | minibatch, epochs, frames per batch | ecode update ms / minibatch | "
-              "plain PyTorch ms / minibatch | update-bound ceiling (steps/s) | ecode collect + update predicted |",
-              "|---|---|---|---|---|---|---|"]
+        lines.append(
+            f"| {r['env']} | {r['defaults']} | {fmt(r['ppo_defaults'])} | {fmt(r['defaults_vs_sb3'])} | "
+            f"{fmt(r['defaults_vs_physics_2cores'])} | {target_text(r['env'])} | {met} |"
+        )
+    lines += [
+        "",
+        "Where the time goes: the PPO update's cost per minibatch step, ecode's (TorchRL's `ClipPPOLoss` "
+        "and modules, `ppo.compile` as configured) against the same step in plain PyTorch, and the env steps/s "
+        "that update cost alone allows (collection free).",
+        "",
+        "| env | ppo.compile | minibatch, epochs, frames per batch | ecode update ms / minibatch | "
+        "plain PyTorch ms / minibatch | update-bound ceiling (steps/s) | ecode collect + update predicted |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         cfg = ppo_config(r["env"])
         predicted = 1 / (1 / r["collect"] + 1 / r["update_ceiling"])
-        lines.append(f"| {r['env']} | {r['compile']} | {cfg.minibatch_size}, {cfg.epochs}, {cfg.frames_per_batch} | "
-                     f"{r['update_ms']:.2f} | {r['plain_update_ms']:.2f} | {fmt(r['update_ceiling'])} | "
-                     f"{fmt(predicted)} |")
+        lines.append(
+            f"| {r['env']} | {r['compile']} | {cfg.minibatch_size}, {cfg.epochs}, {cfg.frames_per_batch} | "
+            f"{r['update_ms']:.2f} | {r['plain_update_ms']:.2f} | {fmt(r['update_ceiling'])} | "
+            f"{fmt(predicted)} |"
+        )
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
 
 

@@ -11,6 +11,7 @@ each torch thread count, alternating the counts ``--repeats`` times, and reports
 torch's default (one thread per core) unless it calls ``torch.set_num_threads``. The load average is
 printed: the gap depends on what else the machine runs. Writes ``<out>.json`` and ``<out>.md``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -50,18 +51,32 @@ def main() -> None:
         rows.append({"env": env, "steps_per_s": {str(n): rate for n, rate in best.items()}})
         print(env, {n: round(r) for n, r in best.items()}, flush=True)
     load_end = os.getloadavg()[0]
-    machine = (f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python {platform.python_version()}, "
-               f"torch {torch.__version__}; load average {load_start:.2f} at the start, {load_end:.2f} at the end")
+    machine = (
+        f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}, Python {platform.python_version()}, "
+        f"torch {torch.__version__}; load average {load_start:.2f} at the start, {load_end:.2f} at the end"
+    )
     command = "python -m benchmarks.torch_threads " + " ".join(
-        [f"--envs {' '.join(args.envs)}", f"--steps {args.steps}",
-         f"--threads {' '.join(map(str, args.threads))}", f"--repeats {args.repeats}"])
+        [
+            f"--envs {' '.join(args.envs)}",
+            f"--steps {args.steps}",
+            f"--threads {' '.join(map(str, args.threads))}",
+            f"--repeats {args.repeats}",
+        ]
+    )
     Path(args.out + ".json").write_text(json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2))
     head = " | ".join(f"{n} thread{'s' * (n > 1)}" for n in args.threads)
-    lines = [f"# PPO env steps/s against torch threads\n", f"Machine: {machine}.\n", f"Produced by `{command}`.\n",
-             f"| env | {head} | {args.threads[0]} against {args.threads[-1]} |", "|---" * (len(args.threads) + 2) + "|"]
+    lines = [
+        "# PPO env steps/s against torch threads\n",
+        f"Machine: {machine}.\n",
+        f"Produced by `{command}`.\n",
+        f"| env | {head} | {args.threads[0]} against {args.threads[-1]} |",
+        "|---" * (len(args.threads) + 2) + "|",
+    ]
     for row in rows:
         rates = [row["steps_per_s"][str(n)] for n in args.threads]
-        lines.append(f"| {row['env']} | " + " | ".join(f"{r:,.0f}" for r in rates) + f" | {rates[0] / rates[-1]:.2f}× |")
+        lines.append(
+            f"| {row['env']} | " + " | ".join(f"{r:,.0f}" for r in rates) + f" | {rates[0] / rates[-1]:.2f}× |"
+        )
     Path(args.out + ".md").write_text("\n".join(lines) + "\n")
 
 

@@ -8,13 +8,36 @@ The public API lives in three sub-packages:
 * :mod:`ecode.schedulers` — ``hyperband_brackets`` and the ``RandomSearch``,
   ``HyperBand`` and ``ECoDe`` schedulers (pure search logic, no RL).
 """
+
 import importlib
 import os
+import sys
 
-# MuJoCo reads MUJOCO_GL once, when it is first imported (TorchRL imports it with torchrl.envs):
-# without a display, pick the headless EGL renderer that `python -m ecode.render` needs.
-if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-    os.environ["MUJOCO_GL"] = "egl"
+
+def headless_gl(platform: str, environ: dict) -> str | None:
+    """The ``MUJOCO_GL`` value to set before MuJoCo is imported, or None to leave it alone.
+
+    Only Linux without a display needs one: there MuJoCo's default (GLFW) cannot open a window, and the
+    headless EGL renderer is what ``python -m ecode.render`` needs. macOS and Windows render with their own
+    backends, and MuJoCo refuses ``egl`` there.
+
+    Examples:
+        >>> headless_gl("linux", {}), headless_gl("linux", {"DISPLAY": ":0"}), headless_gl("darwin", {})
+        ('egl', None, None)
+    """
+    if (
+        platform.startswith("linux")
+        and "MUJOCO_GL" not in environ
+        and not environ.get("DISPLAY")
+        and not environ.get("WAYLAND_DISPLAY")
+    ):
+        return "egl"
+    return None
+
+
+# MuJoCo reads MUJOCO_GL once, when it is first imported (TorchRL imports it with torchrl.envs).
+if (_gl := headless_gl(sys.platform, os.environ)) is not None:
+    os.environ["MUJOCO_GL"] = _gl
 
 # Lazy exports, so that `import ecode.schedulers` stays free of torch.
 _EXPORTS = {
@@ -35,6 +58,10 @@ _EXPORTS = {
     "make_upn": "ecode.upn",
     "FastCollector": "ecode.upn",
     "UPNSampler": "ecode.upn",
+    "run": "ecode.api",
+    "RunResult": "ecode.api",
+    "load_result": "ecode.api",
+    "compose": "ecode.config",
 }
 
 

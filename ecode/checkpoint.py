@@ -8,6 +8,7 @@ starting over. :func:`rng_state` / :func:`set_rng_state` capture the global
 random generators (python, numpy, torch) in a form ``torch.load(weights_only=True)``
 accepts.
 """
+
 from __future__ import annotations
 
 import os
@@ -18,8 +19,15 @@ from typing import Any
 import numpy as np
 import torch
 
-__all__ = ["CHECKPOINT_VERSION", "CheckpointError", "config_diff", "load_checkpoint", "rng_state",
-           "save_checkpoint", "set_rng_state"]
+__all__ = [
+    "CHECKPOINT_VERSION",
+    "CheckpointError",
+    "config_diff",
+    "load_checkpoint",
+    "rng_state",
+    "save_checkpoint",
+    "set_rng_state",
+]
 
 CHECKPOINT_VERSION = 1
 _REQUIRED = ("version", "config", "scheduler", "trainer", "rng", "ledger", "journal", "best_weights")

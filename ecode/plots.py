@@ -14,6 +14,7 @@
   policy's, its own design's over the trials it was promoted through). Needs the run's
   ``logger=csv`` files (the default) and trials that record their ``ppo_iterations``.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -85,8 +86,15 @@ def plot_brackets(run: Run, out: Path) -> Path:
             xs = [t["resource"] for t in config_trials]
             ys = [np.nan if t["score"] is None else t["score"] for t in config_trials]
             promoted = len(config_trials) > 1 or config_trials[0]["rung"] == last_rung > 0
-            ax.plot(xs, ys, "-o", color="C1" if promoted else "0.7", markersize=4, lw=1.5 if promoted else 0.5,
-                    zorder=3 if promoted else 1)
+            ax.plot(
+                xs,
+                ys,
+                "-o",
+                color="C1" if promoted else "0.7",
+                markersize=4,
+                lw=1.5 if promoted else 0.5,
+                zorder=3 if promoted else 1,
+            )
         resources = sorted({t["resource"] for t in trials})
         ax.set(xscale="log", xlabel="resource (units)", title=f"bracket {bracket}")
         ax.set_xticks(resources, [str(r) for r in resources])
@@ -94,7 +102,9 @@ def plot_brackets(run: Run, out: Path) -> Path:
         ax.set_xlim(resources[0] / 1.5, resources[-1] * 1.5)
     axes[0][0].set_ylabel("trial score")
     s = run.summary
-    fig.suptitle(f"{s['env']} {LABELS.get(s['scheduler'], s['scheduler'])} seed {s['seed']}: promoted designs in orange")
+    fig.suptitle(
+        f"{s['env']} {LABELS.get(s['scheduler'], s['scheduler'])} seed {s['seed']}: promoted designs in orange"
+    )
     return _save(plt, fig, out / f"brackets_{s['env']}_{s['scheduler']}_seed{s['seed']}.png")
 
 
@@ -108,10 +118,15 @@ def plot_design_vs_score(runs: list[Run], env: str, out: Path) -> Path:
     for ax, name in zip(axes.flat, names):
         for scheduler in dict.fromkeys(r.key[1] for r in env_runs):
             trials = [t for r in env_runs if r.key[1] == scheduler for t in r.trials if t["score"] is not None]
-            ax.scatter([t["design"][name] for t in trials], [t["score"] for t in trials], s=6, alpha=0.5,
-                       label=LABELS.get(scheduler, scheduler))
+            ax.scatter(
+                [t["design"][name] for t in trials],
+                [t["score"] for t in trials],
+                s=6,
+                alpha=0.5,
+                label=LABELS.get(scheduler, scheduler),
+            )
         ax.set(xlabel=name, ylabel="trial score")
-    for ax in list(axes.flat)[len(names):]:
+    for ax in list(axes.flat)[len(names) :]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(f"{env}: design parameters against trial score")
@@ -130,8 +145,11 @@ def plot_search(run: Run, out: Path) -> Path:
     s = run.summary
     if s.get("final_return_mean") is not None:
         ax.axhline(s["final_return_mean"], color="C2", ls="--", label="final return")
-    ax.set(xlabel="env steps", ylabel="score",
-           title=f"{s['env']} {LABELS.get(s['scheduler'], s['scheduler'])} seed {s['seed']}: trials over the search")
+    ax.set(
+        xlabel="env steps",
+        ylabel="score",
+        title=f"{s['env']} {LABELS.get(s['scheduler'], s['scheduler'])} seed {s['seed']}: trials over the search",
+    )
     ax.legend(fontsize=8)
     return _save(plt, fig, out / f"search_{s['env']}_{s['scheduler']}_seed{s['seed']}.png")
 
@@ -146,9 +164,13 @@ def final_policy_spans(run: Run) -> list[tuple[int, int]]:
     if best is None or "ppo_iterations" not in best:
         return []
     end = None if s.get("final_policy", "best") == "last" else best["ppo_iterations"][1]
-    chosen = [t for t in run.trials if "ppo_iterations" in t
-              and (s["policy_mode"] == "shared" or t["config_id"] == best["config_id"])
-              and (end is None or t["ppo_iterations"][1] <= end)]
+    chosen = [
+        t
+        for t in run.trials
+        if "ppo_iterations" in t
+        and (s["policy_mode"] == "shared" or t["config_id"] == best["config_id"])
+        and (end is None or t["ppo_iterations"][1] <= end)
+    ]
     return sorted({(t["ppo_iterations"][0], t["ppo_iterations"][1]) for t in chosen})
 
 
@@ -181,9 +203,12 @@ def plot_training(run: Run, out: Path) -> Path | None:
     if s.get("final_return_mean") is not None:
         ax.axhline(s["final_return_mean"], color="C2", ls="--", label="final return")
     whose = "the shared UPN, on all its designs" if s["policy_mode"] == "shared" else "the best design's own policy"
-    ax.set(xlabel="env steps the policy trained on", ylabel="episode return",
-           title=f"{s['env']} {LABELS.get(s['scheduler'], s['scheduler'])} seed {s['seed']}: final policy's training\n"
-                 f"({whose}; grey lines: a new trial)")
+    ax.set(
+        xlabel="env steps the policy trained on",
+        ylabel="episode return",
+        title=f"{s['env']} {LABELS.get(s['scheduler'], s['scheduler'])} seed {s['seed']}: final policy's training\n"
+        f"({whose}; grey lines: a new trial)",
+    )
     ax.legend(fontsize=8)
     return _save(plt, fig, out / f"training_{s['env']}_{s['scheduler']}_seed{s['seed']}.png")
 
@@ -206,4 +231,3 @@ def plot_all(runs: list[Run], out_dir: str | Path) -> list[Path]:
             if training is not None:
                 paths.append(training)
     return paths
-

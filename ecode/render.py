@@ -14,6 +14,7 @@ the CPU) or OSMesa (``MUJOCO_GL=osmesa``, ``apt install libosmesa6``). CartPole
 and Acrobot are drawn with Pillow. A GIF needs only Pillow (a matplotlib
 dependency); frames are 320x240.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -71,8 +72,9 @@ def _draw_classic(env_name: str, base) -> np.ndarray:
         draw.line([(0, cy + 10), (w, cy + 10)], fill="black")
         draw.rectangle([cx - 20, cy - 10, cx + 20, cy + 10], fill=(60, 60, 60))
         length = 2 * design[0] * scale * 0.5  # pole_length is half the pole
-        draw.line([(cx, cy), (cx + length * math.sin(theta), cy - length * math.cos(theta))], fill=(200, 120, 50),
-                  width=6)
+        draw.line(
+            [(cx, cy), (cx + length * math.sin(theta), cy - length * math.cos(theta))], fill=(200, 120, 50), width=6
+        )
     else:  # acrobot: two links hanging from the middle
         scale = h / (2.2 * (design[0] + design[1]))
         ox, oy = w / 2, h / 2
@@ -122,14 +124,14 @@ def load_best_policy(run_dir: str | Path, num_envs: int = 1, seed: int = 0):
     design = [summary["best_design"][p] for p in space.names]
     env = make_env(name, design=design, num_envs=num_envs, seed=seed, **dict(config["env"].get("kwargs") or {}))
     ppo = PPOConfig(**config["ppo"])
-    actor, _ = make_upn(env.observation_spec, env.action_spec, hidden_sizes=ppo.hidden_sizes,
-                        normalize_observations=ppo.normalize_observations, init_scale=ppo.init_scale)
+    actor, _ = make_upn(env.observation_spec, env.action_spec, **ppo.network_kwargs())
     actor.load_state_dict(weights["actor"])
     return summary, config, env, actor
 
 
-def render_run(run_dir: str | Path, out_dir: str | Path | None = None, max_steps: int | None = None,
-               every: int = 2) -> tuple[Path, Path]:
+def render_run(
+    run_dir: str | Path, out_dir: str | Path | None = None, max_steps: int | None = None, every: int = 2
+) -> tuple[Path, Path]:
     """Writes ``best_design.gif`` and ``designs.png`` for a finished run; returns their paths."""
     from PIL import Image
 

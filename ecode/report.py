@@ -18,6 +18,7 @@ Example::
     python -m ecode.train -m env=cartpole scheduler=random_search,hyperband,ecode seed=range(0,3)
     python -m ecode.report multirun/ --out report.md --plots figures/
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,22 +34,51 @@ from pathlib import Path
 __all__ = ["PAPER_FINAL_RETURN", "Run", "find_runs", "main", "report", "welch_p_value", "write_markdown"]
 
 SCHEDULERS = ("random_search", "hyperband", "transform2act", "nlimb", "coadaptation", "ecode")
-LABELS = {"random_search": "RandomSearch", "hyperband": "HyperBand", "transform2act": "Transform2Act-style",
-          "nlimb": "nLimb", "coadaptation": "Coadaptation", "ecode": "ECoDe"}
+LABELS = {
+    "random_search": "RandomSearch",
+    "hyperband": "HyperBand",
+    "transform2act": "Transform2Act-style",
+    "nlimb": "nLimb",
+    "coadaptation": "Coadaptation",
+    "ecode": "ECoDe",
+}
 ENVS = ("cartpole", "acrobot", "hopper", "walker2d", "ant", "humanoid", "ant_broken", "max_humanoid")
 #: the paper's Table 2: final return, mean ± standard error over 10 seeds
 PAPER_FINAL_RETURN = {
-    "random_search": {"cartpole": (328.4, 4.7), "acrobot": (-434.6, 2.9), "hopper": (587.1, 21.2),
-                      "walker2d": (138.3, 3.7), "ant": (-1183.1, 22.1), "humanoid": (774.1, 28.8)},
-    "hyperband": {"cartpole": (432.3, 9.1), "acrobot": (-33.2, 7.6), "hopper": (823.8, 28.4),
-                  "walker2d": (428.7, 4.1), "ant": (-33.4, 2.7), "humanoid": (856.8, 18.8)},
-    "transform2act": {"hopper": (545.1, 2.8), "walker2d": (614.1, 4.3), "ant": (533.3, 9.3),
-                      "humanoid": (613.2, 8.1)},
+    "random_search": {
+        "cartpole": (328.4, 4.7),
+        "acrobot": (-434.6, 2.9),
+        "hopper": (587.1, 21.2),
+        "walker2d": (138.3, 3.7),
+        "ant": (-1183.1, 22.1),
+        "humanoid": (774.1, 28.8),
+    },
+    "hyperband": {
+        "cartpole": (432.3, 9.1),
+        "acrobot": (-33.2, 7.6),
+        "hopper": (823.8, 28.4),
+        "walker2d": (428.7, 4.1),
+        "ant": (-33.4, 2.7),
+        "humanoid": (856.8, 18.8),
+    },
+    "transform2act": {"hopper": (545.1, 2.8), "walker2d": (614.1, 4.3), "ant": (533.3, 9.3), "humanoid": (613.2, 8.1)},
     "nlimb": {"hopper": (967.3, 5.4), "walker2d": (1344.5, 6.6), "ant": (691.9, 5.7), "humanoid": (645.5, 3.2)},
-    "coadaptation": {"cartpole": (444.4, 5.9), "acrobot": (-29.5, 2.8), "hopper": (867.5, 71.4),
-                     "walker2d": (1568.9, 198.3), "ant": (1018.3, 203.9), "humanoid": (819.4, 26.9)},
-    "ecode": {"cartpole": (464.1, 7.9), "acrobot": (-12.9, 2.4), "hopper": (1089.4, 7.1),
-              "walker2d": (3297.4, 179.6), "ant": (3419.1, 128.2), "humanoid": (4110.3, 179.5)},
+    "coadaptation": {
+        "cartpole": (444.4, 5.9),
+        "acrobot": (-29.5, 2.8),
+        "hopper": (867.5, 71.4),
+        "walker2d": (1568.9, 198.3),
+        "ant": (1018.3, 203.9),
+        "humanoid": (819.4, 26.9),
+    },
+    "ecode": {
+        "cartpole": (464.1, 7.9),
+        "acrobot": (-12.9, 2.4),
+        "hopper": (1089.4, 7.1),
+        "walker2d": (3297.4, 179.6),
+        "ant": (3419.1, 128.2),
+        "humanoid": (4110.3, 179.5),
+    },
 }
 #: the paper's Table 3: CartPole pole length (mean ± SE) per budget
 PAPER_POLE_LENGTH = {
@@ -57,8 +87,15 @@ PAPER_POLE_LENGTH = {
     "ecode": {710_000: (1.45, 0.1), 2_130_000: (1.5, 0.1), 2_840_000: (1.34, 0.1)},
 }
 #: the paper's Table 4: ECoDe run time on 64 cores, hours
-PAPER_HOURS = {"cartpole": 35 / 60, "acrobot": 45 / 60, "hopper": 1.5, "walker2d": 1.5, "ant": 6.75,
-               "humanoid": 8.5, "max_humanoid": 9.0}
+PAPER_HOURS = {
+    "cartpole": 35 / 60,
+    "acrobot": 45 / 60,
+    "hopper": 1.5,
+    "walker2d": 1.5,
+    "ant": 6.75,
+    "humanoid": 8.5,
+    "max_humanoid": 9.0,
+}
 
 
 @dataclass
@@ -69,9 +106,21 @@ class Run:
     summary: dict
     trials: list[dict] = field(default_factory=list)
 
+    #: the run's scheduler column: its scheduler, or ``scheduler [settings]`` where runs of one env, scheduler and
+    #: budget were made with different settings (see :func:`find_runs`)
+    label: str | None = None
+
+    @property
+    def settings(self) -> str:
+        """The run's non-default settings (its directory's ``override_dirname``), less the budget (its own column)."""
+        return ",".join(
+            p for p in (self.summary.get("settings") or "").split(",") if p and not p.startswith("budget.total_steps=")
+        )
+
     @property
     def key(self) -> tuple[str, str, int]:
-        return self.summary["env"], self.summary["scheduler"], int(self.summary["budget_steps"])
+        """``(env, scheduler column, budget)``: what the report groups by."""
+        return self.summary["env"], self.label or self.summary["scheduler"], int(self.summary["budget_steps"])
 
 
 def find_runs(dirs: Iterable[str | Path]) -> list[Run]:
@@ -88,6 +137,12 @@ def find_runs(dirs: Iterable[str | Path]) -> list[Run]:
             runs.append(Run(summary_path.parent, summary, trials))
     if not runs:
         raise ValueError(f"no summary.json under {', '.join(map(str, dirs))}: no finished runs to report")
+    settings: dict[tuple[str, str, int], set[str]] = {}
+    for run in runs:
+        settings.setdefault(run.key, set()).add(run.settings)
+    for run in runs:  # runs of other settings are not pooled: each setting gets its own column
+        if len(settings[run.key]) > 1 and run.settings:
+            run.label = f"{run.summary['scheduler']} [{run.settings}]"
     order = {name: i for i, name in enumerate(SCHEDULERS)}
     return sorted(runs, key=lambda r: (*_env_order(r.key[0]), order.get(r.key[1], 99), r.key[2], r.summary["seed"]))
 
@@ -147,16 +202,20 @@ def report(runs: list[Run]) -> str:
     envs = sorted({k[0] for k in groups}, key=_env_order)
     schedulers = [s for s in SCHEDULERS if any(k[1] == s for k in groups)]
     schedulers += sorted({k[1] for k in groups} - set(schedulers))
-    lines = ["# ecode results", "", f"{len(runs)} runs. Final return: deterministic episodes of each run's best design "
-             "(under the policy of its best trial unless the run set `final_policy=last`); mean ± standard error "
-             "over seeds (n = seeds). Paper: ECoDe paper Table 2 (10 seeds).", ""]
+    lines = [
+        "# ecode results",
+        "",
+        f"{len(runs)} runs. Final return: deterministic episodes of each run's best design "
+        "(under the policy of its best trial unless the run set `final_policy=last`); mean ± standard error "
+        "over seeds (n = seeds). Paper: ECoDe paper Table 2 (10 seeds).",
+        "",
+    ]
 
     def budget_of(env: str, scheduler: str) -> int | None:
         budgets = sorted(b for (e, s, b) in groups if e == env and s == scheduler)
         return budgets[-1] if budgets else None  # the largest budget is the env's main table
 
-    lines += ["## Final return (Table 2)", "", "| scheduler | " + " | ".join(envs) + " |",
-              "|---|" + "---|" * len(envs)]
+    lines += ["## Final return (Table 2)", "", "| scheduler | " + " | ".join(envs) + " |", "|---|" + "---|" * len(envs)]
     for scheduler in schedulers:
         cells = []
         for env in envs:
@@ -181,37 +240,54 @@ def report(runs: list[Run]) -> str:
                 continue
             p = welch_p_value(ours, theirs)
             better = statistics.fmean(ours) > statistics.fmean(theirs)
-            rows.append(f"| {env} | {LABELS.get(method, method)} | {LABELS.get(other, other)} | {_fmt(mean_se(ours))} | "
-                        f"{_fmt(mean_se(theirs))} | {'yes' if better else 'no'} | {'–' if p is None else f'{p:.3g}'} |")
+            rows.append(
+                f"| {env} | {LABELS.get(method, method)} | {LABELS.get(other, other)} | {_fmt(mean_se(ours))} | "
+                f"{_fmt(mean_se(theirs))} | {'yes' if better else 'no'} | {'–' if p is None else f'{p:.3g}'} |"
+            )
     if rows:
-        lines += ["## ECoDe against each baseline, HyperBand against RandomSearch (Welch's t-test, two-sided)", "",
-                  "| env | method | against | method's return | other's return | method better | p |",
-                  "|---|---|---|---|---|---|---|", *rows, ""]
+        lines += [
+            "## ECoDe against each baseline, HyperBand against RandomSearch (Welch's t-test, two-sided)",
+            "",
+            "| env | method | against | method's return | other's return | method better | p |",
+            "|---|---|---|---|---|---|---|",
+            *rows,
+            "",
+        ]
 
     cartpole = {k: v for k, v in groups.items() if k[0] == "cartpole"}
     if cartpole:
         budgets = sorted({k[2] for k in cartpole} | set(PAPER_POLE_LENGTH["ecode"]))
-        lines += ["## CartPole pole length per budget (Table 3; configured optimum 1.425)", "",
-                  "| scheduler | " + " | ".join(_budget(b) for b in budgets) + " |",
-                  "|---|" + "---|" * len(budgets)]
+        lines += [
+            "## CartPole pole length per budget (Table 3; configured optimum 1.425)",
+            "",
+            "| scheduler | " + " | ".join(_budget(b) for b in budgets) + " |",
+            "|---|" + "---|" * len(budgets),
+        ]
         for scheduler in schedulers:
             cells = []
             for budget in budgets:
-                lengths = [r.summary["best_design"]["pole_length"] for r in cartpole.get(("cartpole", scheduler, budget), [])]
+                lengths = [
+                    r.summary["best_design"]["pole_length"] for r in cartpole.get(("cartpole", scheduler, budget), [])
+                ]
                 paper = PAPER_POLE_LENGTH.get(scheduler, {}).get(budget)
                 cell = f"{_fmt(mean_se(lengths), 3)} (n={len(lengths)})" if lengths else "–"
                 cells.append(cell + (f"; paper {_fmt(paper, 2)}" if paper else ""))
             lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
         lines.append("")
 
-    lines += ["## Wall time per run (Table 4)", "",
-              "| env | scheduler | budget | runs | minutes per run (mean ± SE) | paper ECoDe (64 cores) |",
-              "|---|---|---|---|---|---|"]
+    lines += [
+        "## Wall time per run (Table 4)",
+        "",
+        "| env | scheduler | budget | runs | minutes per run (mean ± SE) | paper ECoDe (64 cores) |",
+        "|---|---|---|---|---|---|",
+    ]
     for (env, scheduler, budget), group in groups.items():
         minutes = [r.summary.get("search_wall_time_s", r.summary["wall_time_s"]) / 60 for r in group]
         paper = PAPER_HOURS.get(env) if scheduler == "ecode" else None
-        lines.append(f"| {env} | {LABELS.get(scheduler, scheduler)} | {budget:,} | {len(group)} | "
-                     f"{_fmt(mean_se(minutes))} | {'' if paper is None else f'{paper * 60:.0f} min'} |")
+        lines.append(
+            f"| {env} | {LABELS.get(scheduler, scheduler)} | {budget:,} | {len(group)} | "
+            f"{_fmt(mean_se(minutes))} | {'' if paper is None else f'{paper * 60:.0f} min'} |"
+        )
     lines.append("")
     return "\n".join(lines)
 
@@ -230,13 +306,15 @@ def main(argv: Sequence[str] | None = None) -> None:
 
             figures = plot_all(runs, args.plots)
             base = Path(args.out).resolve().parent if args.out else Path.cwd()
-            text += "\n## Figures\n\n" + "\n".join(
-                f"![{p.stem}]({os.path.relpath(p.resolve(), base)})" for p in figures) + "\n"
+            text += (
+                "\n## Figures\n\n"
+                + "\n".join(f"![{p.stem}]({os.path.relpath(p.resolve(), base)})" for p in figures)
+                + "\n"
+            )
     except ValueError as error:
         print(f"ecode.report: error: {error}", file=sys.stderr)
         sys.exit(2)
-    write_markdown(text, " ".join(["python -m ecode.report", *(argv if argv is not None else sys.argv[1:])]),
-                   args.out)
+    write_markdown(text, " ".join(["python -m ecode.report", *(argv if argv is not None else sys.argv[1:])]), args.out)
 
 
 def write_markdown(text: str, command: str, out: str | None) -> None:

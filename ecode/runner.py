@@ -13,6 +13,7 @@ the best design and writes the run's results:
 * ``checkpoint.pt`` — the search state after the last completed trial (resume from it);
 * ``logs/`` — per-trial metrics through a TorchRL logger (CSV by default).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -27,6 +28,7 @@ import signal
 import statistics
 import threading
 import time
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +39,7 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.record.loggers import get_logger
 from tqdm import tqdm
 
+import ecode.config  # noqa: F401 - registers the schema that conf/config.yaml starts from
 from ecode.checkpoint import (
     CHECKPOINT_VERSION,
     CheckpointError,
@@ -46,7 +49,7 @@ from ecode.checkpoint import (
     save_checkpoint,
     set_rng_state,
 )
-from ecode.envs import DesignFailure, export_design_xml, get_design_space, make_env
+from ecode.envs import DesignFailure, env_names, export_design_xml, get_design_space, make_env
 from ecode.envs.mujoco import register_robot, robot_names
 from ecode.schedulers import steps_per_unit
 from ecode.upn import PPOConfig, PPOTrainer
@@ -65,7 +68,7 @@ def seed_everything(seed: int) -> None:
 
 def build(cfg: DictConfig):
     """Instantiate ``(space, scheduler, trainer, steps_per_unit)`` from a run config."""
-    if OmegaConf.is_missing(cfg.env, "robot"):
+    if not cfg.env.get("robot") and cfg.env.name not in env_names():  # env=robot without its YAML
         raise ValueError("env=robot needs env.robot=<path of a robot YAML> (see ecode/envs/mujoco/robots/hopper.yaml)")
     if cfg.env.get("robot"):  # env=robot: a robot YAML of the user's, registered under env.name
         register_robot(cfg.env.robot, name=cfg.env.name, overwrite=True)
@@ -89,8 +92,10 @@ def build(cfg: DictConfig):
     )
     if getattr(scheduler, "needs_value_fn", False):  # Coadaptation: designs chosen by the shared critic
         if trainer.policy_mode != "shared":
-            raise ValueError(f"scheduler={cfg.scheduler.name} chooses designs with the shared critic: "
-                             f"it needs scheduler.policy_mode=shared, not {cfg.scheduler.policy_mode}")
+            raise ValueError(
+                f"scheduler={cfg.scheduler.name} chooses designs with the shared critic: "
+                f"it needs scheduler.policy_mode=shared, not {cfg.scheduler.policy_mode}"
+            )
         scheduler.value_fn = trainer.design_values
     spu = steps_per_unit(
         int(cfg.budget.total_steps), scheduler.total_resource, scheduler.min_resource, trainer.min_trial_steps
@@ -145,8 +150,275 @@ def run_config(cfg: DictConfig) -> dict:
     return {k: v for k, v in container.items() if k not in VOLATILE_KEYS and k != "hydra"}
 
 
-def run(cfg: DictConfig, run_dir: str | Path) -> dict:
+@dataclass
+class Ledger:
+    """A run's counters, checkpointed with it: env steps, trials, failed trials, search time, PPO iterations."""
+
+    env_steps: int = 0
+    n_trials: int = 0
+    n_failed: int = 0
+    wall_time_s: float = 0.0
+    ppo_iterations: int = 0
+
+
+@dataclass
+class SearchState:
+    """What a search has done so far, beyond the scheduler's and trainer's own state: the ledger, the journal of
+    finished trials and the policy as it was when the best trial so far ended."""
+
+    ledger: Ledger = field(default_factory=Ledger)
+    journal: list[dict] = field(default_factory=list)
+    best_weights: dict | None = None
+    settings: str = ""  # the run's non-default overrides, as its directory names them
+
+
+def resume_search(ckpt_path: Path, config: dict, scheduler, trainer, settings: str = "") -> SearchState:
+    """The state of the search checkpointed at ``ckpt_path`` (loaded into ``scheduler`` and ``trainer``, and the
+    random generators), or a fresh one of ``settings`` when there is no checkpoint.
+
+    Raises:
+        CheckpointError: the checkpoint holds a run of another config.
+    """
+    if not ckpt_path.exists():
+        return SearchState(settings=settings)
+    run_dir = ckpt_path.parent
+    saved = load_checkpoint(ckpt_path)
+    diff, added, speed = config_diff(saved["config"], config, speed_keys=SPEED_KEYS)
+    if speed:
+        log.info("resuming %s with other speed settings (%s)", run_dir, "; ".join(speed))
+    if added:  # a run started by an earlier ecode: its settings since added take their current values
+        log.warning("%s was started before these settings existed; resuming with %s", run_dir, ", ".join(added))
+    if diff:
+        raise CheckpointError(
+            f"{run_dir} holds a run of a different config ({'; '.join(diff)}): refusing to resume it; "
+            "use the same overrides, or another hydra.run.dir for a new run"
+        )
+    scheduler.load_state_dict(saved["scheduler"])
+    trainer.load_state_dict(saved["trainer"])
+    set_rng_state(saved["rng"])
+    state = SearchState(Ledger(**saved["ledger"]), saved["journal"], saved["best_weights"], saved.get("settings", ""))
+    log.info("resuming %s after %d trials (%d env steps)", run_dir, state.ledger.n_trials, state.ledger.env_steps)
+    return state
+
+
+def save_search(ckpt_path: Path, config: dict, scheduler, trainer, state: SearchState) -> None:
+    """Checkpoints the whole search: what :func:`resume_search` reads back."""
+    save_checkpoint(
+        ckpt_path,
+        {
+            "version": CHECKPOINT_VERSION,
+            "config": config,
+            "scheduler": scheduler.state_dict(),
+            "trainer": trainer.state_dict(),
+            "rng": rng_state(),
+            "ledger": asdict(state.ledger),
+            "journal": state.journal,
+            "best_weights": state.best_weights,
+            "settings": state.settings,
+        },
+    )
+
+
+def trial_record(space, trial, result, first_iteration: int, end_iteration: int) -> dict:
+    """The ``trials.jsonl`` line of a finished trial."""
+    return {
+        **trial.to_dict(),
+        "design": space.as_dict(trial.design),
+        "steps": result.steps,
+        "score": _finite(result.score),
+        "episodes": result.episodes,
+        "num_envs": result.num_envs,
+        "wall_time_s": round(result.wall_time_s, 4),
+        "update_time_s": round(result.update_time_s, 4),
+        "ppo_iterations": [first_iteration, end_iteration],
+        "skipped_steps": result.skipped_steps,
+        "failed": result.failed,
+        "error": result.error,
+    }
+
+
+def tell_results(scheduler, space, trials, results, ledger: Ledger, logger, first_iteration: int) -> list[dict]:
+    """Tells the scheduler each trial's score, counts it in ``ledger``, logs it; returns the journal records."""
+    records = []
+    for trial, result in zip(trials, results):
+        scheduler.tell(trial, result.score)
+        ledger.env_steps += result.steps
+        records.append(trial_record(space, trial, result, first_iteration, ledger.ppo_iterations))
+        if result.skipped_steps:
+            log.warning(
+                "trial %d skipped %d PPO minibatch steps whose gradient was not finite",
+                trial.trial_id,
+                result.skipped_steps,
+            )
+        if result.failed:
+            ledger.n_failed += 1
+            log.warning("trial %d failed and is scored -inf: %s", trial.trial_id, result.error)
+        if logger is not None:
+            for name, value in (
+                ("score", result.score),
+                ("steps", result.steps),
+                ("env_steps", ledger.env_steps),
+                ("wall_time_s", result.wall_time_s),
+                *result.losses.items(),
+            ):
+                logger.log_scalar(f"trial/{name}", value, step=ledger.n_trials)
+        ledger.n_trials += 1
+    return records
+
+
+def final_evaluation(cfg: DictConfig, scheduler, trainer, state: SearchState) -> tuple[list[float], str | None]:
+    """Deterministic episodes of the best design under ``final_policy``'s policy: ``(returns, error)``, the
+    error set (and no returns) when the design cannot be simulated."""
+    best_trial, _ = scheduler.best()
+    try:
+        weights = state.best_weights if cfg.final_policy == "best" else None
+        final = trainer.evaluate(
+            best_trial.design, int(cfg.final_eval_episodes), key=best_trial.config_id, weights=weights
+        )
+    except DesignFailure as failure:  # every design failed: the search ran, its best cannot be shown
+        log.warning("the final evaluation of the best design failed: %s", failure)
+        return [], str(failure)
+    return final, None
+
+
+def run_summary(
+    cfg: DictConfig,
+    space,
+    scheduler,
+    state: SearchState,
+    final: list[float],
+    final_error: str | None,
+    spu: int,
+    wall_time_s: float,
+) -> dict:
+    """``summary.json``: the run's outcome."""
+    best_trial, best_score = scheduler.best()
+    ledger = state.ledger
+    return {
+        "env": cfg.env.name,
+        "scheduler": cfg.scheduler.name,
+        "policy_mode": cfg.scheduler.policy_mode,
+        "final_policy": cfg.final_policy,
+        "seed": int(cfg.seed),
+        "best_design": space.as_dict(best_trial.design),
+        "best_score": _finite(best_score),
+        "best_trial": best_trial.trial_id,
+        "final_return_mean": statistics.fmean(final) if final else None,
+        "final_return_std": statistics.pstdev(final) if final else None,
+        "final_returns": final,
+        "final_error": final_error,
+        "n_failed_trials": ledger.n_failed,
+        "env_steps": ledger.env_steps,
+        "budget_steps": int(cfg.budget.total_steps),
+        "steps_per_unit": spu,
+        "n_trials": ledger.n_trials,
+        "search_wall_time_s": round(ledger.wall_time_s, 3),
+        "wall_time_s": round(wall_time_s, 3),
+    }
+
+
+def write_results(run_dir: Path, cfg: DictConfig, summary: dict, scheduler, trainer, state: SearchState) -> None:
+    """Writes the run's result files (see the module docstring), ``summary.json`` last."""
+    best_trial, _ = scheduler.best()
+    if cfg.env.name in robot_names():
+        export_design_xml(cfg.env.name, best_trial.design, run_dir / "best_design.xml")
+    (run_dir / "best_design.json").write_text(json.dumps(summary["best_design"], indent=2) + "\n")
+    torch.save(trainer.state_dict(), run_dir / "policy.pt")
+    if state.best_weights is not None:
+        torch.save(state.best_weights, run_dir / "best_policy.pt")
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+
+
+def render_best(run_dir: Path) -> None:
+    """Records the best design under its policy; a failure is logged, never raised."""
+    try:
+        from ecode.render import render_run
+
+        gif, png = render_run(run_dir)
+        log.info("rendered the best design: %s, %s", gif, png)
+    except Exception as error:  # noqa: BLE001 - a finished search must not fail for want of OpenGL
+        log.warning("could not render the best design (%s): see python -m ecode.render --help", error)
+
+
+class _Search:
+    """The trial loop of one run: ask the scheduler, train, tell, journal, checkpoint."""
+
+    def __init__(self, cfg: DictConfig, run_dir: Path, space, scheduler, trainer, spu: int, state: SearchState):
+        self.cfg, self.run_dir, self.space, self.scheduler, self.trainer = cfg, run_dir, space, scheduler, trainer
+        self.spu, self.state, self.config = spu, state, run_config(cfg)
+        self.logger = make_logger(cfg.logger, run_dir)
+        self.bar = None
+        # The shared UPN can train all trials of a rung at once (one batched env, a
+        # design per group of sub-envs); per-design policies go one trial at a time.
+        self.together = bool(cfg.concurrent_trials) and trainer.policy_mode == "shared"
+        self.rung_frames = 0  # env steps of the running rung already shown on the bar
+        trainer.on_iteration = self.count_iteration
+
+    def count_iteration(self, metrics: dict[str, float]) -> None:
+        """After each PPO iteration: log it, count it (each trial's span) and move the bar by its frames."""
+        ledger = self.state.ledger
+        if self.logger is not None:
+            for name, value in metrics.items():
+                self.logger.log_scalar(f"ppo/{name}", value, step=ledger.ppo_iterations)
+        ledger.ppo_iterations += 1
+        if self.bar is not None:
+            frames = int(metrics.get("frames", 0))
+            self.rung_frames += frames
+            self.bar.update(frames)
+
+    def run_rung(self, trials: list, journal_file) -> None:
+        """Trains ``trials`` (together, or the one trial), then tells, journals and checkpoints them."""
+        state, scheduler, trainer = self.state, self.scheduler, self.trainer
+        tick, first_iteration = time.perf_counter(), state.ledger.ppo_iterations
+        self.rung_frames = 0
+        results = trainer.train_many(
+            [t.design for t in trials], trials[0].resource * self.spu, [t.config_id for t in trials]
+        )
+        records = tell_results(scheduler, self.space, trials, results, state.ledger, self.logger, first_iteration)
+        state.ledger.wall_time_s += time.perf_counter() - tick
+        state.journal.extend(records)
+        best_trial, best_score = scheduler.best()
+        if any(t.trial_id == best_trial.trial_id for t in trials):
+            state.best_weights = trainer.weights(best_trial.design, best_trial.config_id)
+        save_search(self.run_dir / CHECKPOINT, self.config, scheduler, trainer, state)
+        for record in records:
+            journal_file.write(json.dumps(record) + "\n")
+        journal_file.flush()
+        if self.bar is not None:  # the rest of the rung's steps: evaluation episodes, unused remainders
+            self.bar.update(max(0, sum(r["steps"] for r in records) - self.rung_frames))
+            self.bar.set_postfix(
+                trials=state.ledger.n_trials, bracket=trials[-1].bracket, rung=trials[-1].rung, best=f"{best_score:.1f}"
+            )
+
+    def run(self) -> None:
+        """Runs trials until the scheduler has none left; a Ctrl-C stops it after the next checkpoint."""
+        cfg = self.cfg
+        _write_journal(self.run_dir / "trials.jsonl", self.state.journal)
+        with (
+            _sigint_noted() as interrupted,
+            open(self.run_dir / "trials.jsonl", "a") as journal_file,
+            tqdm(
+                total=int(cfg.budget.total_steps),
+                initial=self.state.ledger.env_steps,
+                unit="step",
+                unit_scale=True,
+                disable=not cfg.progress,
+                desc=f"{cfg.env.name}/{cfg.scheduler.name}",
+            ) as bar,
+        ):
+            self.bar = bar
+            while trials := next_trials(self.scheduler, self.together):
+                self.run_rung(trials, journal_file)
+                if interrupted:  # a Ctrl-C that library code swallowed: stop now, after the checkpoint
+                    raise KeyboardInterrupt
+        self.bar = None
+
+
+def run(cfg: DictConfig, run_dir: str | Path, settings: str = "") -> dict:
     """Run one co-design search and write its results to ``run_dir``; returns the summary.
+
+    ``settings`` names the run's non-default settings (Hydra's ``override_dirname``, as its directory
+    does); ``summary.json`` records it, and ``ecode.report`` groups runs by it.
 
     After every completed trial (every rung, when a rung's trials train
     together) the whole search state is checkpointed to
@@ -162,152 +434,15 @@ def run(cfg: DictConfig, run_dir: str | Path) -> dict:
     torch.set_num_threads(int(cfg.torch_threads))
     seed_everything(int(cfg.seed))
     space, scheduler, trainer, spu = build(cfg)
-    config = run_config(cfg)
-    ckpt_path = run_dir / CHECKPOINT
-    ledger = {"env_steps": 0, "n_trials": 0, "n_failed": 0, "wall_time_s": 0.0, "ppo_iterations": 0}
-    journal: list[dict] = []
-    best_weights = None  # the policy as it was when the best trial so far ended
-    if ckpt_path.exists():
-        saved = load_checkpoint(ckpt_path)
-        diff, added, speed = config_diff(saved["config"], config, speed_keys=SPEED_KEYS)
-        if speed:
-            log.info("resuming %s with other speed settings (%s)", run_dir, "; ".join(speed))
-        if added:  # a run started by an earlier ecode: its settings since added take their current values
-            log.warning("%s was started before these settings existed; resuming with %s", run_dir, ", ".join(added))
-        if diff:
-            raise CheckpointError(
-                f"{run_dir} holds a run of a different config ({'; '.join(diff)}): refusing to resume it; "
-                "use the same overrides, or another hydra.run.dir for a new run"
-            )
-        scheduler.load_state_dict(saved["scheduler"])
-        trainer.load_state_dict(saved["trainer"])
-        set_rng_state(saved["rng"])
-        ledger, journal, best_weights = saved["ledger"], saved["journal"], saved["best_weights"]
-        log.info("resuming %s after %d trials (%d env steps)", run_dir, ledger["n_trials"], ledger["env_steps"])
-    _write_journal(run_dir / "trials.jsonl", journal)
-    logger = make_logger(cfg.logger, run_dir)
-
-    def count_iteration(metrics: dict[str, float]) -> None:  # the run's PPO iteration counter: each trial's span
-        if logger is not None:
-            for name, value in metrics.items():
-                logger.log_scalar(f"ppo/{name}", value, step=ledger["ppo_iterations"])
-        ledger["ppo_iterations"] += 1
-
-    trainer.on_iteration = count_iteration
-
-    # The shared UPN can train all trials of a rung at once (one batched env, a
-    # design per group of sub-envs); per-design policies go one trial at a time.
-    together = bool(cfg.concurrent_trials) and trainer.policy_mode == "shared"
-    budget = int(cfg.budget.total_steps)
-    with _sigint_noted() as interrupted, open(run_dir / "trials.jsonl", "a") as journal_file, tqdm(
-        total=budget, initial=ledger["env_steps"], unit="step", unit_scale=True, disable=not cfg.progress,
-        desc=f"{cfg.env.name}/{cfg.scheduler.name}",
-    ) as bar:
-        while trials := next_trials(scheduler, together):
-            tick, first_iteration = time.perf_counter(), ledger["ppo_iterations"]
-            results = trainer.train_many([t.design for t in trials], trials[0].resource * spu,
-                                         [t.config_id for t in trials])
-            records = []
-            for trial, result in zip(trials, results):
-                scheduler.tell(trial, result.score)
-                ledger["env_steps"] += result.steps
-                records.append({
-                    **trial.to_dict(),
-                    "design": space.as_dict(trial.design),
-                    "steps": result.steps,
-                    "score": _finite(result.score),
-                    "episodes": result.episodes,
-                    "num_envs": result.num_envs,
-                    "wall_time_s": round(result.wall_time_s, 4),
-                    "update_time_s": round(result.update_time_s, 4),
-                    "ppo_iterations": [first_iteration, ledger["ppo_iterations"]],
-                    "skipped_steps": result.skipped_steps,
-                    "failed": result.failed,
-                    "error": result.error,
-                })
-                if result.skipped_steps:
-                    log.warning("trial %d skipped %d PPO minibatch steps whose gradient was not finite",
-                                trial.trial_id, result.skipped_steps)
-                if result.failed:
-                    ledger["n_failed"] += 1
-                    log.warning("trial %d failed and is scored -inf: %s", trial.trial_id, result.error)
-                if logger is not None:
-                    for name, value in (("score", result.score), ("steps", result.steps),
-                                        ("env_steps", ledger["env_steps"]), ("wall_time_s", result.wall_time_s),
-                                        *result.losses.items()):
-                        logger.log_scalar(f"trial/{name}", value, step=ledger["n_trials"])
-                ledger["n_trials"] += 1
-            ledger["wall_time_s"] += time.perf_counter() - tick
-            journal.extend(records)
-            best_trial, _ = scheduler.best()
-            if any(t.trial_id == best_trial.trial_id for t in trials):
-                best_weights = trainer.weights(best_trial.design, best_trial.config_id)
-            save_checkpoint(ckpt_path, {
-                "version": CHECKPOINT_VERSION,
-                "config": config,
-                "scheduler": scheduler.state_dict(),
-                "trainer": trainer.state_dict(),
-                "rng": rng_state(),
-                "ledger": ledger,
-                "journal": journal,
-                "best_weights": best_weights,
-            })
-            for record in records:
-                journal_file.write(json.dumps(record) + "\n")
-            journal_file.flush()
-            bar.update(sum(r["steps"] for r in records))
-            bar.set_postfix(trials=ledger["n_trials"], bracket=trials[-1].bracket, rung=trials[-1].rung,
-                            best=f"{scheduler.best()[1]:.1f}")
-            if interrupted:  # a Ctrl-C that library code swallowed: stop now, after the checkpoint
-                raise KeyboardInterrupt
+    state = resume_search(run_dir / CHECKPOINT, run_config(cfg), scheduler, trainer, settings)
+    _Search(cfg, run_dir, space, scheduler, trainer, spu, state).run()
     trainer.close()  # ppo.overlap's collector process (the final evaluation runs here)
-
-    best_trial, best_score = scheduler.best()
-    best_design = space.as_dict(best_trial.design)
-    final_error = None
-    try:
-        weights = best_weights if cfg.final_policy == "best" else None
-        final = trainer.evaluate(best_trial.design, int(cfg.final_eval_episodes), key=best_trial.config_id,
-                                 weights=weights)
-    except DesignFailure as failure:  # every design failed: the search ran, its best cannot be shown
-        final, final_error = [], str(failure)
-        log.warning("the final evaluation of the best design failed: %s", failure)
-    if cfg.env.name in robot_names():
-        export_design_xml(cfg.env.name, best_trial.design, run_dir / "best_design.xml")
-    summary = {
-        "env": cfg.env.name,
-        "scheduler": cfg.scheduler.name,
-        "policy_mode": cfg.scheduler.policy_mode,
-        "final_policy": cfg.final_policy,
-        "seed": int(cfg.seed),
-        "best_design": best_design,
-        "best_score": _finite(best_score),
-        "best_trial": best_trial.trial_id,
-        "final_return_mean": statistics.fmean(final) if final else None,
-        "final_return_std": statistics.pstdev(final) if final else None,
-        "final_returns": final,
-        "final_error": final_error,
-        "n_failed_trials": ledger["n_failed"],
-        "env_steps": ledger["env_steps"],
-        "budget_steps": budget,
-        "steps_per_unit": spu,
-        "n_trials": ledger["n_trials"],
-        "search_wall_time_s": round(ledger["wall_time_s"], 3),
-        "wall_time_s": round(time.perf_counter() - start, 3),
-    }
-    (run_dir / "best_design.json").write_text(json.dumps(best_design, indent=2) + "\n")
-    torch.save(trainer.state_dict(), run_dir / "policy.pt")
-    if best_weights is not None:
-        torch.save(best_weights, run_dir / "best_policy.pt")
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    final, final_error = final_evaluation(cfg, scheduler, trainer, state)
+    summary = run_summary(cfg, space, scheduler, state, final, final_error, spu, time.perf_counter() - start)
+    summary["settings"] = state.settings  # a resumed run keeps the settings it started with
+    write_results(run_dir, cfg, summary, scheduler, trainer, state)
     if cfg.get("render"):
-        try:
-            from ecode.render import render_run
-
-            gif, png = render_run(run_dir)
-            log.info("rendered the best design: %s, %s", gif, png)
-        except Exception as error:  # noqa: BLE001 - a finished search must not fail for want of OpenGL
-            log.warning("could not render the best design (%s): see python -m ecode.render --help", error)
+        render_best(run_dir)
     return summary
 
 

@@ -5,6 +5,7 @@ Hydra composes ``conf/config.yaml`` with the groups ``env/``, ``scheduler/`` and
 (``-m seed=0,1,2 scheduler=random_search,hyperband,ecode``) run one search per
 combination, each in its own directory.
 """
+
 from __future__ import annotations
 
 import logging
@@ -16,14 +17,12 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from ecode.checkpoint import load_checkpoint
+from ecode.config import check_overrides  # importing it registers the schema and the run directory resolvers
 from ecode.runner import CHECKPOINT, run
 
 log = logging.getLogger("ecode")
 CONF = Path(__file__).parent / "conf"
 GROUPS = ("env", "scheduler", "ppo")
-
-# hydra.run.dir: the resume= directory when one is given, else the default run directory
-OmegaConf.register_new_resolver("ecode_run_dir", lambda resume, default: resume or default, replace=True)
 
 
 def group_choices(group: str) -> list[str]:
@@ -50,8 +49,9 @@ def check_group_overrides(argv: list[str]) -> None:
 
 def _adopt_resumed_config(cfg: DictConfig, run_dir: str) -> DictConfig:
     """With ``resume=<dir>`` and no other overrides, the run continues with its own config."""
-    overrides = [o for o in HydraConfig.get().overrides.task
-                 if not o.startswith(("resume=", "progress=", "logger=", "hydra."))]
+    overrides = [
+        o for o in HydraConfig.get().overrides.task if not o.startswith(("resume=", "progress=", "logger=", "hydra."))
+    ]
     checkpoint = Path(run_dir) / CHECKPOINT
     if overrides or not checkpoint.exists():
         return cfg
@@ -71,21 +71,27 @@ def _main(cfg: DictConfig) -> dict:
             if not (Path(cfg.resume) / CHECKPOINT).exists():
                 raise ValueError(f"resume={cfg.resume} is invalid: it holds no {CHECKPOINT} to resume from")
             cfg = _adopt_resumed_config(cfg, run_dir)
-        summary = run(cfg, run_dir)
+        summary = run(cfg, run_dir, settings=HydraConfig.get().job.override_dirname)
     except ValueError as error:  # bad input: one line, no traceback
         print(f"ecode: error: {error}", file=sys.stderr)
         sys.exit(2)
     except KeyboardInterrupt:
-        print(f"ecode: interrupted: {run_dir}/{CHECKPOINT} holds the search up to its last completed trial; "
-              "run the same command again to resume", file=sys.stderr)
+        print(
+            f"ecode: interrupted: {run_dir}/{CHECKPOINT} holds the search up to its last completed trial; "
+            "run the same command again to resume",
+            file=sys.stderr,
+        )
         sys.exit(130)
     nan = float("nan")
     log.info(
         "best design %s score %.2f | final return %.2f ± %.2f | %d env steps in %.1f s -> %s",
-        summary["best_design"], nan if summary["best_score"] is None else summary["best_score"],
+        summary["best_design"],
+        nan if summary["best_score"] is None else summary["best_score"],
         nan if summary["final_return_mean"] is None else summary["final_return_mean"],
         nan if summary["final_return_std"] is None else summary["final_return_std"],
-        summary["env_steps"], summary["wall_time_s"], run_dir,
+        summary["env_steps"],
+        summary["wall_time_s"],
+        run_dir,
     )
     return summary
 
@@ -94,6 +100,8 @@ def main() -> None:
     """``python -m ecode.train [overrides]``: checks the group choices, then runs Hydra."""
     try:
         check_group_overrides(sys.argv[1:])
+        if not {"-m", "--multirun"} & set(sys.argv[1:]):  # a sweep's values are checked by each of its jobs
+            check_overrides([a for a in sys.argv[1:] if not a.startswith("-")])
     except ValueError as error:
         print(f"ecode: error: {error}", file=sys.stderr)
         sys.exit(2)

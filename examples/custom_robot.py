@@ -7,6 +7,7 @@ own MJCF file, relative to the YAML).
 
     python examples/custom_robot.py [--budget 300000] [--out runs/custom_robot]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -42,17 +43,25 @@ def main(argv=None) -> dict:
     parser.add_argument("--frames-per-batch", type=int, default=1024)
     parser.add_argument("--out", default="runs/custom_robot")
     args = parser.parse_args(argv)
-    torch.set_num_threads(1)   # small MLPs gain little from more, and lose much on a busy machine (PPOTrainer warns)
+    torch.set_num_threads(1)  # small MLPs gain little from more, and lose much on a busy machine (PPOTrainer warns)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     robot_file = out / "long_legged_hopper.yaml"
     robot_file.write_text(ROBOT_YAML)
-    robot = register_robot(robot_file, overwrite=True)   # now make_env("long_legged_hopper") builds it
+    robot = register_robot(robot_file, overwrite=True)  # now make_env("long_legged_hopper") builds it
     space = robot.design_space
 
     scheduler = ECoDe(space, max_resource=args.max_resource, eta=3, seed=0)
-    cfg = PPOConfig(num_envs=8, frames_per_batch=args.frames_per_batch, minibatch_size=256, epochs=4, lr=3e-4,
-                    normalize_observations=True, reward_scale=0.1, min_steps_per_env=200)
+    cfg = PPOConfig(
+        num_envs=8,
+        frames_per_batch=args.frames_per_batch,
+        minibatch_size=256,
+        epochs=4,
+        lr=3e-4,
+        normalize_observations=True,
+        reward_scale=0.1,
+        min_steps_per_env=200,
+    )
     trainer = PPOTrainer(functools.partial(make_env, robot.name, max_episode_steps=200), cfg, seed=0)
     spu = steps_per_unit(args.budget, scheduler.total_resource, scheduler.min_resource, trainer.min_trial_steps)
     while trials := scheduler.ask_rung():

@@ -8,6 +8,7 @@ normalised, into each observation, and the UPN from ``make_upn`` reads
 
     python examples/plain_torchrl_ppo.py [--env-id Pendulum-v1] [--frames 20000]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,20 +36,32 @@ def main(argv=None) -> dict[float, float]:
     parser.add_argument("--frames", type=int, default=20_000, help="env steps per design")
     parser.add_argument("--frames-per-batch", type=int, default=1000)
     args = parser.parse_args(argv)
-    torch.set_num_threads(1)   # small MLPs gain little from more, and lose much on a busy machine
+    torch.set_num_threads(1)  # small MLPs gain little from more, and lose much on a busy machine
     torch.manual_seed(0)
     space = DesignSpace.from_dict({"g": {"low": 5.0, "high": 15.0, "default": 10.0}}, name="gravity")
     probe = make(args.env_id, space, 10.0)
-    actor, critic = make_upn(probe.observation_spec, probe.action_spec)   # one UPN for every design
+    actor, critic = make_upn(probe.observation_spec, probe.action_spec)  # one UPN for every design
     advantage = GAE(gamma=0.99, lmbda=0.95, value_network=critic, average_gae=False)
-    loss = ClipPPOLoss(actor, critic, clip_epsilon=0.2, entropy_bonus=False, critic_coeff=0.5,
-                       loss_critic_type="l2", normalize_advantage=True)
+    loss = ClipPPOLoss(
+        actor,
+        critic,
+        clip_epsilon=0.2,
+        entropy_bonus=False,
+        critic_coeff=0.5,
+        loss_critic_type="l2",
+        normalize_advantage=True,
+    )
     optimizer = torch.optim.Adam(loss.parameters(), lr=3e-4)
     returns = {}
     for g in (7.0, 12.0):  # warm-started from design to design, as ECoDe does
         env = make(args.env_id, space, g)
-        collector = Collector(env, actor, frames_per_batch=args.frames_per_batch, total_frames=args.frames,
-                              auto_register_policy_transforms=False)
+        collector = Collector(
+            env,
+            actor,
+            frames_per_batch=args.frames_per_batch,
+            total_frames=args.frames,
+            auto_register_policy_transforms=False,
+        )
         for batch in collector:
             with torch.no_grad():
                 advantage(batch)

@@ -5,6 +5,7 @@ evaluation may average (more resource, less noise), as HyperBand expects.
 
     python examples/scheduler_objective.py [--scheduler ecode|hyperband|random_search] [--max-resource 27]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,8 +37,10 @@ def main(argv=None) -> tuple[tuple[float, ...], float]:
     while (trial := scheduler.ask()) is not None:
         scheduler.tell(trial, objective(trial.design, trial.resource, rng))
     best, score = scheduler.best()
-    print(f"{args.scheduler}: best design {space.as_dict(best.design)} scored {score:.3f} "
-          f"after {len(scheduler.results)} trials")
+    print(
+        f"{args.scheduler}: best design {space.as_dict(best.design)} scored {score:.3f} "
+        f"after {len(scheduler.results)} trials"
+    )
     return best.design, score
 
 

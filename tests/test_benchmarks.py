@@ -4,6 +4,7 @@
 directory, so a script that imports ``benchmarks.throughput`` works only in the second form. One subprocess runs
 every script's ``--help`` both ways Python would (``runpy``), so torch is imported once, not once per script.
 """
+
 import json
 import re
 import subprocess
@@ -52,8 +53,13 @@ def test_every_benchmark_starts_as_its_usage_line_says():
     for (form, target), script in zip(targets, SCRIPTS):  # the documented command names the script itself
         assert (target == str(script)) if form == "script" else (target == f"benchmarks.{script.stem}"), target
     names = {s.stem for s in SCRIPTS}
-    out = subprocess.run([sys.executable, "-c", f"NAMES = {sorted(names)!r}\n" + RUNNER, json.dumps(targets)],
-                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-c", f"NAMES = {sorted(names)!r}\n" + RUNNER, json.dumps(targets)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     results = json.loads(out.stdout.rsplit("RESULTS", 1)[1])
     failed = {target: result for target, result in results.items() if result != "ok"}

@@ -1,4 +1,5 @@
 """nLimb, Coadaptation and Transform2Act-style through the run loop: budget, results files, resume."""
+
 import json
 from pathlib import Path
 
@@ -15,11 +16,25 @@ BASELINES = ("nlimb", "coadaptation", "transform2act")
 SMALL = {
     "nlimb": ["scheduler.search.designs_per_round=2", "scheduler.search.rounds=4", "scheduler.search.components=2"],
     "transform2act": ["scheduler.search.designs_per_round=2", "scheduler.search.rounds=4"],
-    "coadaptation": ["scheduler.search.resource=1", "scheduler.search.n_trials=5", "scheduler.search.initial_random=2",
-                     "scheduler.search.particles=4", "scheduler.search.iterations=2"],
+    "coadaptation": [
+        "scheduler.search.resource=1",
+        "scheduler.search.n_trials=5",
+        "scheduler.search.initial_random=2",
+        "scheduler.search.particles=4",
+        "scheduler.search.iterations=2",
+    ],
 }
-PPO = ["ppo.num_envs=2", "ppo.frames_per_batch=64", "ppo.min_steps_per_env=32", "ppo.minibatch_size=32",
-       "ppo.epochs=1", "budget.total_steps=1200", "final_eval_episodes=2", "progress=false", "logger="]
+PPO = [
+    "ppo.num_envs=2",
+    "ppo.frames_per_batch=64",
+    "ppo.min_steps_per_env=32",
+    "ppo.minibatch_size=32",
+    "ppo.epochs=1",
+    "budget.total_steps=1200",
+    "final_eval_episodes=2",
+    "progress=false",
+    "logger=",
+]
 VOLATILE = {"wall_time_s", "update_time_s", "search_wall_time_s"}
 
 
@@ -95,13 +110,15 @@ def test_design_values_depend_on_the_design_and_repeat(tmp_path):
     from ecode.envs import make_env
     from ecode.upn import PPOConfig
 
-    trainer = PPOTrainer(functools.partial(make_env, "cartpole"),
-                         PPOConfig(num_envs=4, frames_per_batch=256, min_steps_per_env=64))
+    trainer = PPOTrainer(
+        functools.partial(make_env, "cartpole"), PPOConfig(num_envs=4, frames_per_batch=256, min_steps_per_env=64)
+    )
     trainer.train((1.0,), steps=512)
     values = trainer.design_values([(0.2,), (1.0,), (2.5,)], start_design=(1.0,))
     assert len(values) == 3 and len(set(values)) == 3
     assert trainer.design_values([(0.2,), (1.0,), (2.5,)], start_design=(1.0,)) == values
-    per_design = PPOTrainer(functools.partial(make_env, "cartpole"), PPOConfig(num_envs=4, frames_per_batch=256),
-                            policy_mode="per_design")
+    per_design = PPOTrainer(
+        functools.partial(make_env, "cartpole"), PPOConfig(num_envs=4, frames_per_batch=256), policy_mode="per_design"
+    )
     with pytest.raises(ValueError, match="shared UPN"):
         per_design.design_values([(1.0,)], start_design=(1.0,))

@@ -1,4 +1,5 @@
 """Every `Examples:` block in the package's docstrings runs and gives what it shows."""
+
 import doctest
 import importlib
 import pkgutil

@@ -1,4 +1,5 @@
 """The examples run, on tiny budgets."""
+
 import importlib.util
 import math
 from pathlib import Path
@@ -25,8 +26,9 @@ def test_plain_torchrl_ppo_loop_with_ecode_parts():
 
 
 def test_custom_robot_from_yaml(tmp_path):
-    design = load("custom_robot").main(["--budget", "8000", "--max-resource", "3", "--frames-per-batch", "256",
-                                        "--out", str(tmp_path)])
+    design = load("custom_robot").main(
+        ["--budget", "8000", "--max-resource", "3", "--frames-per-batch", "256", "--out", str(tmp_path)]
+    )
     assert set(design) == {"thigh_length", "leg_length", "foot_radius"}
     assert all(0.5 <= v <= 2.0 for v in design.values())
     assert (tmp_path / "long_legged_hopper.yaml").exists()

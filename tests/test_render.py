@@ -1,4 +1,5 @@
 """`python -m ecode.render` and `render=true` draw the best design under its policy."""
+
 import subprocess
 import sys
 
@@ -24,8 +25,12 @@ def test_render_option_at_the_end_of_a_run(tmp_path, env):
 
 def test_render_command_draws_a_mujoco_robot(tmp_path):
     assert cli("env=hopper", f"hydra.run.dir={tmp_path}", *TINY).returncode == 0
-    done = subprocess.run([sys.executable, "-m", "ecode.render", str(tmp_path), "--max-steps", "6",
-                           "--out", str(tmp_path / "video")], cwd=ROOT, capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "ecode.render", str(tmp_path), "--max-steps", "6", "--out", str(tmp_path / "video")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0, done.stderr
     assert 2 <= _frames(tmp_path / "video" / "best_design.gif") <= 5
     with Image.open(tmp_path / "video" / "designs.png") as still:
@@ -34,8 +39,9 @@ def test_render_command_draws_a_mujoco_robot(tmp_path):
 
 
 def test_render_of_an_unfinished_run_is_a_one_line_error(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "ecode.render", str(tmp_path)], cwd=ROOT, capture_output=True,
-                          text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "ecode.render", str(tmp_path)], cwd=ROOT, capture_output=True, text=True
+    )
     assert done.returncode == 2
     assert done.stderr.strip() == f"ecode.render: error: {tmp_path} holds no summary.json: render a finished run"
 

@@ -1,4 +1,5 @@
 """Sweeps through Hydra's launchers, then `python -m ecode.report` on them."""
+
 import json
 import subprocess
 import sys
@@ -14,16 +15,28 @@ from tests.cli import ROOT, TINY, cli
 def sweep(tmp_path_factory):
     """A 2 schedulers x 2 seeds CartPole sweep run by the joblib launcher (two at a time)."""
     sweep_dir = tmp_path_factory.mktemp("sweep")
-    out = cli("-m", "hydra/launcher=local", "scheduler=hyperband,ecode", "seed=range(0,2)",
-              f"hydra.sweep.dir={sweep_dir}", *TINY)
+    out = cli(
+        "-m",
+        "hydra/launcher=local",
+        "scheduler=hyperband,ecode",
+        "seed=range(0,2)",
+        f"hydra.sweep.dir={sweep_dir}",
+        *TINY,
+    )
     assert out.returncode == 0, out.stderr
     return sweep_dir
 
 
-def test_sweep_directories_are_named_by_env_scheduler_and_seed(sweep):
+def test_sweep_directories_are_named_by_env_scheduler_seed_and_settings(sweep):
     names = sorted(p.name for p in sweep.iterdir() if p.is_dir())
-    assert names == ["cartpole_ecode_seed0", "cartpole_ecode_seed1", "cartpole_hyperband_seed0",
-                     "cartpole_hyperband_seed1"]
+    assert [n.split(",")[0] for n in names] == [
+        "cartpole_ecode_seed0",
+        "cartpole_ecode_seed1",
+        "cartpole_hyperband_seed0",
+        "cartpole_hyperband_seed1",
+    ]
+    suffixes = {n.partition(",")[2] for n in names}  # TINY's overrides, one suffix for all
+    assert len(suffixes) == 1 and suffixes.pop().startswith("budget.total_steps=1600,final_eval_episodes=2,")
     for name in names:
         assert json.loads((sweep / name / "summary.json").read_text())["n_trials"] == 6
 
@@ -32,14 +45,19 @@ def test_sweep_directories_are_named_by_env_scheduler_and_seed(sweep):
 def test_submitit_local_launcher_runs_a_sweep(tmp_path):
     out = cli("-m", "hydra/launcher=submitit_local", "seed=range(0,2)", f"hydra.sweep.dir={tmp_path}", *TINY)
     assert out.returncode == 0, out.stderr
-    assert sorted(p.name for p in tmp_path.glob("cartpole_*")) == ["cartpole_ecode_seed0", "cartpole_ecode_seed1"]
-    assert all((tmp_path / f"cartpole_ecode_seed{s}" / "summary.json").exists() for s in (0, 1))
+    runs = sorted(tmp_path.glob("cartpole_*"))
+    assert [p.name.split(",")[0] for p in runs] == ["cartpole_ecode_seed0", "cartpole_ecode_seed1"]
+    assert all((p / "summary.json").exists() for p in runs)
 
 
 def test_report_tables_and_plots(sweep, tmp_path):
     out_md, figures = tmp_path / "report.md", tmp_path / "figures"
-    done = subprocess.run([sys.executable, "-m", "ecode.report", str(sweep), "--out", str(out_md),
-                           "--plots", str(figures)], cwd=ROOT, capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "ecode.report", str(sweep), "--out", str(out_md), "--plots", str(figures)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0, done.stderr
     text = out_md.read_text()
     runs = find_runs([sweep])
@@ -50,10 +68,16 @@ def test_report_tables_and_plots(sweep, tmp_path):
     assert "## CartPole pole length per budget (Table 3" in text
     assert "## Wall time per run (Table 4)" in text
     pngs = sorted(p.name for p in figures.glob("*.png"))
-    assert pngs == ["best_so_far_cartpole.png", "brackets_cartpole_ecode_seed0.png",
-                    "brackets_cartpole_hyperband_seed0.png", "design_vs_score_cartpole.png",
-                    "search_cartpole_ecode_seed0.png", "search_cartpole_hyperband_seed0.png",
-                    "training_cartpole_ecode_seed0.png", "training_cartpole_hyperband_seed0.png"]
+    assert pngs == [
+        "best_so_far_cartpole.png",
+        "brackets_cartpole_ecode_seed0.png",
+        "brackets_cartpole_hyperband_seed0.png",
+        "design_vs_score_cartpole.png",
+        "search_cartpole_ecode_seed0.png",
+        "search_cartpole_hyperband_seed0.png",
+        "training_cartpole_ecode_seed0.png",
+        "training_cartpole_hyperband_seed0.png",
+    ]
     assert all((figures / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for name in pngs)
 
 
@@ -80,8 +104,9 @@ def test_training_curve_follows_the_final_policy(sweep):
 
 
 def test_report_of_a_directory_without_runs_is_a_one_line_error(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "ecode.report", str(tmp_path)], cwd=ROOT, capture_output=True,
-                          text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "ecode.report", str(tmp_path)], cwd=ROOT, capture_output=True, text=True
+    )
     assert done.returncode == 2
     assert done.stderr.strip() == f"ecode.report: error: no summary.json under {tmp_path}: no finished runs to report"
 
@@ -97,9 +122,19 @@ def test_report_tests_each_step_of_the_papers_order(tmp_path):
         for seed, final in enumerate(finals):
             run_dir = tmp_path / f"acrobot_{scheduler}_seed{seed}"
             run_dir.mkdir()
-            (run_dir / "summary.json").write_text(json.dumps(
-                {"env": "acrobot", "scheduler": scheduler, "seed": seed, "budget_steps": 1000,
-                 "final_return_mean": final, "wall_time_s": 1.0, "best_design": {}}))
+            (run_dir / "summary.json").write_text(
+                json.dumps(
+                    {
+                        "env": "acrobot",
+                        "scheduler": scheduler,
+                        "seed": seed,
+                        "budget_steps": 1000,
+                        "final_return_mean": final,
+                        "wall_time_s": 1.0,
+                        "best_design": {},
+                    }
+                )
+            )
     text = report(find_runs([tmp_path]))
     p = welch_p_value([5.0, 6.0], [1.0, 2.0])
     assert f"| acrobot | HyperBand | RandomSearch | 5.5 ± 0.5 | 1.5 ± 0.5 | yes | {p:.3g} |" in text

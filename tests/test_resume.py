@@ -1,4 +1,5 @@
 """Checkpoints: a run killed at any moment and resumed ends exactly as an uninterrupted one."""
+
 import contextlib
 import errno
 import json
@@ -15,14 +16,26 @@ from hydra import compose, initialize_config_dir
 
 import ecode.checkpoint
 import ecode.runner
+from ecode.api import settings_dirname
 from ecode.checkpoint import CheckpointError, load_checkpoint
 from ecode.runner import run
 from tests.cli import ROOT, cli
 
 # HyperBand with per-design policies: one checkpoint per trial, 22 trials (M=9, eta=3), a few seconds.
-SEARCH = ["env=acrobot", "scheduler=hyperband", "scheduler.search.max_resource=9", "ppo.num_envs=2",
-          "ppo.frames_per_batch=64", "ppo.min_steps_per_env=32", "ppo.minibatch_size=32", "ppo.epochs=1",
-          "budget.total_steps=5000", "final_eval_episodes=2", "progress=false"]
+SEARCH = [
+    "env=acrobot",
+    "scheduler=hyperband",
+    "scheduler.search.max_resource=9",
+    "ppo.num_envs=2",
+    "ppo.frames_per_batch=64",
+    "ppo.min_steps_per_env=32",
+    "ppo.minibatch_size=32",
+    "ppo.epochs=1",
+    "budget.total_steps=5000",
+    "final_eval_episodes=2",
+    "progress=false",
+]
+SETTINGS = settings_dirname(SEARCH)  # what the CLI's runs of SEARCH record as their settings
 VOLATILE = {"wall_time_s", "update_time_s", "search_wall_time_s"}
 
 
@@ -66,8 +79,13 @@ def test_killed_and_resumed_runs_end_identical(reference, tmp_path):
     interruptions = []
     # SIGKILL twice and SIGINT once, each at a random moment after a further trial completed
     for sig, after in ((signal.SIGKILL, 2), (signal.SIGKILL, 9), (signal.SIGINT, 15)):
-        proc = subprocess.Popen([sys.executable, "-m", "ecode.train", *SEARCH, f"hydra.run.dir={tmp_path}"],
-                                cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "ecode.train", *SEARCH, f"hydra.run.dir={tmp_path}"],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         deadline = time.monotonic() + 120
         while completed_trials(tmp_path) < after and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.005)
@@ -89,8 +107,12 @@ def test_killed_and_resumed_runs_end_identical(reference, tmp_path):
 
 
 def test_resume_option_continues_a_run_with_its_own_config(reference, tmp_path):
-    proc = subprocess.Popen([sys.executable, "-m", "ecode.train", *SEARCH, f"hydra.run.dir={tmp_path}"],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ecode.train", *SEARCH, f"hydra.run.dir={tmp_path}"],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     while completed_trials(tmp_path) < 3 and proc.poll() is None:
         time.sleep(0.005)
     proc.kill()
@@ -118,11 +140,11 @@ def test_a_failed_checkpoint_write_keeps_the_previous_checkpoint(reference, tmp_
 
     monkeypatch.setattr(ecode.checkpoint.torch, "save", full_disk_on_the_fourth_write)
     with pytest.raises(CheckpointError, match="No space left on device.*previous checkpoint is intact"):
-        run(cfg, tmp_path)
+        run(cfg, tmp_path, settings=SETTINGS)
     assert load_checkpoint(tmp_path / "checkpoint.pt")["ledger"]["n_trials"] == 3
     assert not list(tmp_path.glob(".*.tmp"))
     monkeypatch.setattr(ecode.checkpoint.torch, "save", real_save)
-    run(cfg, tmp_path)  # resumes after trial 3
+    run(cfg, tmp_path, settings=SETTINGS)  # resumes after trial 3
     assert outcome(tmp_path) == reference
 
 
@@ -142,25 +164,37 @@ def test_a_run_from_before_a_setting_existed_resumes_with_a_warning(reference, t
     cfg = _config()
     run_dir = tmp_path / "old"
     with pytest.raises(KeyboardInterrupt), _stop_after_trials(3):
-        run(cfg, run_dir)
+        run(cfg, run_dir, settings=SETTINGS)
     saved = load_checkpoint(run_dir / "checkpoint.pt")
     del saved["config"]["ppo"]["compile"]  # as written by an ecode without ppo.compile
     ecode.checkpoint.save_checkpoint(run_dir / "checkpoint.pt", saved)
     with caplog.at_level("WARNING", logger="ecode"):
-        run(cfg, run_dir)
+        run(cfg, run_dir, settings=SETTINGS)
     assert "started before these settings existed; resuming with ppo.compile=False" in caplog.text
     assert outcome(run_dir) == reference
     saved["config"]["ppo"]["lr"] = 0.5  # a setting that differs is still refused
     saved["config"]["ppo"]["compile"] = False
     ecode.checkpoint.save_checkpoint(run_dir / "checkpoint.pt", saved)
     with pytest.raises(CheckpointError, match="ppo.lr: 0.5 -> 0.001"):
-        run(cfg, run_dir)
+        run(cfg, run_dir, settings=SETTINGS)
 
 
 def test_a_run_resumes_with_another_physics_thread_count(tmp_path, caplog):
-    overrides = ["env=hopper", "scheduler=random_search", "scheduler.search.n_trials=2", "ppo.num_envs=2",
-                 "ppo.frames_per_batch=64", "ppo.min_steps_per_env=32", "ppo.minibatch_size=32", "ppo.epochs=1",
-                 "ppo.compile=false", "budget.total_steps=256", "final_eval_episodes=1", "progress=false", "logger="]
+    overrides = [
+        "env=hopper",
+        "scheduler=random_search",
+        "scheduler.search.n_trials=2",
+        "ppo.num_envs=2",
+        "ppo.frames_per_batch=64",
+        "ppo.min_steps_per_env=32",
+        "ppo.minibatch_size=32",
+        "ppo.epochs=1",
+        "ppo.compile=false",
+        "budget.total_steps=256",
+        "final_eval_episodes=1",
+        "progress=false",
+        "logger=",
+    ]
     with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
         cfg = compose("config", overrides=[*overrides, "env.nthread=2"])
         resumed = compose("config", overrides=[*overrides, "env.nthread=1"])

@@ -1,4 +1,5 @@
 """Tiny-budget runs of the real CLI (`python -m ecode.train`)."""
+
 import json
 from pathlib import Path
 
@@ -8,21 +9,36 @@ from hydra import compose, initialize_config_dir
 
 from tests.cli import ROOT, TINY, cli
 
-SUMMARY_KEYS = {"env", "scheduler", "seed", "best_design", "best_score", "final_return_mean", "final_return_std",
-                "env_steps", "budget_steps", "wall_time_s", "n_trials"}
+SUMMARY_KEYS = {
+    "env",
+    "scheduler",
+    "seed",
+    "best_design",
+    "best_score",
+    "final_return_mean",
+    "final_return_std",
+    "env_steps",
+    "budget_steps",
+    "wall_time_s",
+    "n_trials",
+}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheduler,policy_mode,n_trials,extra", [
-    ("random_search", "per_design", 4, []),   # 12 units // 3
-    ("hyperband", "per_design", 6, []),       # (3,1)(1,3) | (2,3)
-    ("ecode", "shared", 6, []),               # a rung's trials trained together
-    ("ecode", "shared", 6, ["concurrent_trials=false"]),
-    ("hyperband", "shared", 6, []),           # ablation: forward HyperBand with the shared UPN
-])
+@pytest.mark.parametrize(
+    "scheduler,policy_mode,n_trials,extra",
+    [
+        ("random_search", "per_design", 4, []),  # 12 units // 3
+        ("hyperband", "per_design", 6, []),  # (3,1)(1,3) | (2,3)
+        ("ecode", "shared", 6, []),  # a rung's trials trained together
+        ("ecode", "shared", 6, ["concurrent_trials=false"]),
+        ("hyperband", "shared", 6, []),  # ablation: forward HyperBand with the shared UPN
+    ],
+)
 def test_cli_run_writes_summary_and_journal(tmp_path, scheduler, policy_mode, n_trials, extra):
-    out = cli(f"scheduler={scheduler}", f"scheduler.policy_mode={policy_mode}", f"hydra.run.dir={tmp_path}",
-              *TINY, *extra)
+    out = cli(
+        f"scheduler={scheduler}", f"scheduler.policy_mode={policy_mode}", f"hydra.run.dir={tmp_path}", *TINY, *extra
+    )
     assert out.returncode == 0, out.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert SUMMARY_KEYS <= summary.keys()
@@ -58,9 +74,13 @@ def test_cli_acrobot(tmp_path):
 def test_multirun_sweeps_seeds_and_schedulers(tmp_path):
     out = cli("-m", "seed=0,1", "scheduler=random_search,ecode", f"hydra.sweep.dir={tmp_path}", *TINY)
     assert out.returncode == 0, out.stderr
-    summaries = sorted(p.parent.name for p in tmp_path.rglob("summary.json"))
-    assert summaries == ["cartpole_ecode_seed0", "cartpole_ecode_seed1",
-                         "cartpole_random_search_seed0", "cartpole_random_search_seed1"]
+    summaries = sorted(p.parent.name.split(",")[0] for p in tmp_path.rglob("summary.json"))
+    assert summaries == [
+        "cartpole_ecode_seed0",
+        "cartpole_ecode_seed1",
+        "cartpole_random_search_seed0",
+        "cartpole_random_search_seed1",
+    ]
 
 
 def test_budget_too_small_states_the_minimum(tmp_path):
@@ -79,8 +99,13 @@ def test_hopper_staggers_its_sub_envs_first_episodes_by_default(env, stagger):
 
 @pytest.mark.parametrize(
     "env,overlap,refresh",
-    [("cartpole", False, False), ("hopper", True, True), ("walker2d", True, True), ("humanoid", True, False),
-     ("ant", False, False)],
+    [
+        ("cartpole", False, False),
+        ("hopper", True, True),
+        ("walker2d", True, True),
+        ("humanoid", True, False),
+        ("ant", False, False),
+    ],
 )
 def test_hopper_walker2d_and_humanoid_overlap_collection_by_default(env, overlap, refresh):
     with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
@@ -92,8 +117,12 @@ def test_same_seed_same_search(tmp_path):
     runs = []
     for name in ("a", "b"):
         assert cli(f"hydra.run.dir={tmp_path / name}", *TINY).returncode == 0
-        runs.append([{k: v for k, v in json.loads(line).items() if not k.endswith("time_s")}
-                     for line in (tmp_path / name / "trials.jsonl").read_text().splitlines()])
+        runs.append(
+            [
+                {k: v for k, v in json.loads(line).items() if not k.endswith("time_s")}
+                for line in (tmp_path / name / "trials.jsonl").read_text().splitlines()
+            ]
+        )
     assert runs[0] == runs[1]
 
 
@@ -133,8 +162,12 @@ def test_cli_batched_mujoco_backend_gives_the_same_search(tmp_path):
     for backend in ("gymnasium", "batched"):
         out = cli("env=hopper", f"env.backend={backend}", f"hydra.run.dir={tmp_path / backend}", *TINY)
         assert out.returncode == 0, out.stderr
-        journals.append([{k: v for k, v in json.loads(line).items() if not k.endswith("time_s")}
-                         for line in (tmp_path / backend / "trials.jsonl").read_text().splitlines()])
+        journals.append(
+            [
+                {k: v for k, v in json.loads(line).items() if not k.endswith("time_s")}
+                for line in (tmp_path / backend / "trials.jsonl").read_text().splitlines()
+            ]
+        )
     assert journals[0] == journals[1]
 
 
@@ -146,8 +179,11 @@ def test_cli_env_robot_runs_a_users_robot_yaml(tmp_path):
     (tmp_path / "stubby.xml").write_text(xml.read_text())
     text = (ROOT / "ecode" / "envs" / "mujoco" / "robots" / "hopper.yaml").read_text()
     robot = tmp_path / "stubby.yaml"
-    robot.write_text(text.replace("name: hopper", "name: stubby").replace("high: 4.0", "high: 1.5")
-                     .replace("base_xml: hopper.xml", "base_xml: stubby.xml"))
+    robot.write_text(
+        text.replace("name: hopper", "name: stubby")
+        .replace("high: 4.0", "high: 1.5")
+        .replace("base_xml: hopper.xml", "base_xml: stubby.xml")
+    )
     assert "base_xml: stubby.xml" in robot.read_text()
     run_dir = tmp_path / "run"
     out = cli("env=robot", f"env.robot={robot}", "env.name=stubby", f"hydra.run.dir={run_dir}", *TINY)
@@ -158,8 +194,10 @@ def test_cli_env_robot_runs_a_users_robot_yaml(tmp_path):
     assert (run_dir / "best_design.xml").exists()
 
 
-@pytest.mark.parametrize("logger,pattern", [("tensorboard", "logs/ecode/events.out.tfevents.*"),
-                                            ("wandb", "wandb/offline-run-*/run-*.wandb")])
+@pytest.mark.parametrize(
+    "logger,pattern",
+    [("tensorboard", "logs/ecode/events.out.tfevents.*"), ("wandb", "wandb/offline-run-*/run-*.wandb")],
+)
 def test_cli_logs_to_tensorboard_and_offline_wandb(tmp_path, logger, pattern, monkeypatch):
     monkeypatch.delenv("WANDB_MODE", raising=False)
     out = cli(f"hydra.run.dir={tmp_path}", *TINY, f"logger={logger}")

@@ -1,29 +1,27 @@
-# ecode run configuration. Override any key on the command line, e.g.
+# ecode run configuration. Every key, its type and its default are in ecode/config.py (RunConfig, and
+# ecode/upn/config.py's PPOConfig for ppo); this file and the groups below only override them.
+# Override any key on the command line, e.g.
 #   python -m ecode.train env=acrobot scheduler=hyperband seed=3 budget.total_steps=500_000
 defaults:
+  - ecode_schema
   - env: cartpole
   - scheduler: ecode
   - ppo: ${env}          # conf/ppo/<env>.yaml: PPO settings suited to the env (override with ppo=default)
   - _self_
 
-seed: 0
 budget:
-  total_steps: ${env.budget_steps}   # env steps for the whole search (paper: 2_130_000)
-final_eval_episodes: 10               # deterministic episodes of the best design for summary.json
-final_policy: best                    # best: the policy as it was when the best trial ended (the paper's best design-policy pair) | last: the final policy
-concurrent_trials: true              # shared UPN: train the trials of a rung together, one batched env
-torch_threads: 1                      # small MLPs on few cores train fastest on one thread
-progress: true                        # tqdm bar (env steps, trials)
-logger: csv                           # TorchRL logger for per-trial metrics: csv | tensorboard | wandb | ""
-render: false                         # at the end, record the best design under its policy (best_design.gif, designs.png)
-resume: null                          # a run directory to continue (default: the run directory below, if it holds a checkpoint)
+  total_steps: ${env.budget_steps}   # env steps for the whole search
 
 hydra:
   job:
     chdir: false
+    config:
+      override_dirname:  # a run's directory names its other overrides, so runs of other settings never share one
+        exclude_keys: [env, scheduler, seed, resume, progress, logger, render, env.nthread, torch_threads,
+                       hydra/launcher]
   run:
-    # one directory per (env, scheduler, seed): running the same command again resumes it
-    dir: ${ecode_run_dir:${resume},runs/${env.name}/${scheduler.name}/seed${seed}}
+    # one directory per (env, scheduler, seed, other settings): running the same command again resumes it
+    dir: ${ecode_run_dir:${resume},runs/${env.name}/${scheduler.name}/seed${seed}${ecode_suffix:${hydra.job.override_dirname}}}
   sweep:
     dir: multirun/${now:%Y%m%d-%H%M%S}
-    subdir: ${env.name}_${scheduler.name}_seed${seed}
+    subdir: ${env.name}_${scheduler.name}_seed${seed}${ecode_suffix:${hydra.job.override_dirname}}

@@ -47,17 +47,13 @@ def _env_ids_tensor(env_ids, n: int, device) -> torch.Tensor:
     ids = torch.as_tensor(env_ids, device=device)
     if ids.dtype == torch.bool:
         if ids.shape != (n,):
-            raise ValueError(
-                f"env_ids mask of shape {list(ids.shape)} is invalid: expected [{n}]"
-            )
+            raise ValueError(f"env_ids mask of shape {list(ids.shape)} is invalid: expected [{n}]")
         return ids.nonzero().squeeze(-1)
     if ids.is_floating_point() or ids.is_complex():
         raise ValueError(f"env_ids {env_ids!r} is invalid: expected integer indices")
     ids = ids.reshape(-1).long()
     if ids.numel() and (int(ids.min()) < 0 or int(ids.max()) >= n):
-        raise ValueError(
-            f"env_ids {ids.tolist()} out of range: must be in [0, {n - 1}]"
-        )
+        raise ValueError(f"env_ids {ids.tolist()} out of range: must be in [0, {n - 1}]")
     return ids
 
 
@@ -77,22 +73,17 @@ def resolve_design_update(
     otherwise ``env_ids`` index the first batch dimension and ``values`` has
     shape ``[len(ids), *batch_size[1:], dim]`` (``ids`` is a LongTensor).
     """
-    values = space._check(theta, dtype).to(device)
+    values = space.validate(theta, dtype).to(device)
     if env_ids is None:
         ids = None
         target = torch.Size((*batch_size, space.dim))
     else:
         if not len(batch_size):
-            raise ValueError(
-                f"env_ids={env_ids!r} is invalid for an unbatched env: use env_ids=None"
-            )
+            raise ValueError(f"env_ids={env_ids!r} is invalid for an unbatched env: use env_ids=None")
         ids = _env_ids_tensor(env_ids, batch_size[0], device)
         target = torch.Size((ids.numel(), *batch_size[1:], space.dim))
     if values.ndim != 1 and values.shape != target:
-        raise ValueError(
-            f"design shape {list(values.shape)} is invalid: expected [{space.dim}] or "
-            f"{list(target)}"
-        )
+        raise ValueError(f"design shape {list(values.shape)} is invalid: expected [{space.dim}] or {list(target)}")
     return ids, values.expand(target)
 
 
@@ -125,25 +116,15 @@ class DesignEnvBase(EnvBase):
         seed: int | None = None,
     ) -> None:
         num_envs = check_num_envs(num_envs)
-        if (
-            isinstance(max_episode_steps, bool)
-            or not isinstance(max_episode_steps, int)
-            or max_episode_steps < 1
-        ):
-            raise ValueError(
-                f"max_episode_steps={max_episode_steps!r} is invalid: must be an integer >= 1"
-            )
+        if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int) or max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps={max_episode_steps!r} is invalid: must be an integer >= 1")
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.num_envs = num_envs
         self.max_episode_steps = max_episode_steps
         dev = self.device
         # buffers, so that ``env.to(device)`` moves them.
-        self.register_buffer(
-            "state", torch.zeros(num_envs, self.state_size, dtype=torch.float64, device=dev)
-        )
-        self.register_buffer(
-            "step_count", torch.zeros(num_envs, dtype=torch.int64, device=dev)
-        )
+        self.register_buffer("state", torch.zeros(num_envs, self.state_size, dtype=torch.float64, device=dev))
+        self.register_buffer("step_count", torch.zeros(num_envs, dtype=torch.int64, device=dev))
         self.register_buffer(
             "_design",
             torch.empty(num_envs, self.design_space.dim, dtype=torch.float64, device=dev),
@@ -158,14 +139,10 @@ class DesignEnvBase(EnvBase):
     def _make_specs(self) -> None:
         n, dev = self.batch_size, self.device
         self.observation_spec = Composite(
-            observation=Unbounded(
-                shape=(*n, self.observation_size), dtype=torch.float32, device=dev
-            ),
+            observation=Unbounded(shape=(*n, self.observation_size), dtype=torch.float32, device=dev),
             shape=n,
         )
-        self.action_spec = Categorical(
-            self.num_actions, shape=n, dtype=torch.int64, device=dev
-        )
+        self.action_spec = Categorical(self.num_actions, shape=n, dtype=torch.int64, device=dev)
         self.reward_spec = Unbounded(shape=(*n, 1), dtype=torch.float32, device=dev)
         self.done_spec = episode_done_spec(n, dev)
 
@@ -287,9 +264,7 @@ class DesignEnvBase(EnvBase):
     def _uniform(self, n: int, low: float, high: float) -> torch.Tensor:
         """``[n, state_size]`` float64 uniform draws in ``[low, high)`` from ``self.rng``."""
         gen = self.rng
-        u = torch.rand(
-            (n, self.state_size), generator=gen, dtype=torch.float64, device=gen.device
-        )
+        u = torch.rand((n, self.state_size), generator=gen, dtype=torch.float64, device=gen.device)
         return (low + (high - low) * u).to(self.device)
 
     def to(self, device) -> DesignEnvBase:

@@ -104,21 +104,14 @@ class AcrobotEnv(DesignEnvBase):
     def _observation(self) -> torch.Tensor:
         s = self.state
         t1, t2 = s[:, 0], s[:, 1]
-        return torch.stack(
-            (t1.cos(), t1.sin(), t2.cos(), t2.sin(), s[:, 2], s[:, 3]), dim=-1
-        ).to(torch.float32)
+        return torch.stack((t1.cos(), t1.sin(), t2.cos(), t2.sin(), s[:, 2], s[:, 3]), dim=-1).to(torch.float32)
 
     def _dsdt(self, theta1, theta2, dtheta1, dtheta2, a):
         """Time derivative of the state; gymnasium's ``_dsdt`` (book dynamics)."""
         m2 = self._m2
         cos_t2 = torch.cos(theta2)
         sin_t2 = torch.sin(theta2)
-        d1 = (
-            self._d1_const
-            + m2 * (self._l1_sq_plus_lc2_sq + self._two_l1_lc2 * cos_t2)
-            + self._I1
-            + self._I2
-        )
+        d1 = self._d1_const + m2 * (self._l1_sq_plus_lc2_sq + self._two_l1_lc2 * cos_t2) + self._I1 + self._I2
         d2 = m2 * (self._lc2_sq + self._l1_lc2 * cos_t2) + self._I2
         phi2 = self._m2_lc2_g * torch.cos(theta1 + theta2 - _PI / 2.0)
         phi1 = (
@@ -127,9 +120,9 @@ class AcrobotEnv(DesignEnvBase):
             + self._m1lc1_m2l1_g * torch.cos(theta1 - _PI / 2)
             + phi2
         )
-        ddtheta2 = (
-            a + d2 / d1 * phi1 - self._m2_l1_lc2 * dtheta1**2 * sin_t2 - phi2
-        ) / (self._denominator_const - d2**2 / d1)
+        ddtheta2 = (a + d2 / d1 * phi1 - self._m2_l1_lc2 * dtheta1**2 * sin_t2 - phi2) / (
+            self._denominator_const - d2**2 / d1
+        )
         ddtheta1 = -(d2 * ddtheta2 + phi1) / d1
         return dtheta1, dtheta2, ddtheta1, ddtheta2
 
@@ -145,10 +138,7 @@ class AcrobotEnv(DesignEnvBase):
         k3 = self._dsdt(*(y + dt2 * k for y, k in zip(y0, k2)), a)
         k4 = self._dsdt(*(y + dt * k for y, k in zip(y0, k3)), a)
         c = dt / 6.0
-        t1, t2, dt1, dt2_ = (
-            y + c * (q1 + 2 * q2 + 2 * q3 + q4)
-            for y, q1, q2, q3, q4 in zip(y0, k1, k2, k3, k4)
-        )
+        t1, t2, dt1, dt2_ = (y + c * (q1 + 2 * q2 + 2 * q3 + q4) for y, q1, q2, q3, q4 in zip(y0, k1, k2, k3, k4))
         t1 = _wrap(t1)
         t2 = _wrap(t2)
         dt1 = dt1.clamp(-self.MAX_VEL_1, self.MAX_VEL_1)

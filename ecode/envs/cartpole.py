@@ -103,9 +103,7 @@ class CartPoleEnv(DesignEnvBase):
         )
         self.register_buffer(
             "_force",
-            torch.tensor(
-                [-self.force_mag, self.force_mag], dtype=torch.float64, device=self.device
-            ),
+            torch.tensor([-self.force_mag, self.force_mag], dtype=torch.float64, device=self.device),
         )
 
     def _apply_design(self, design: torch.Tensor) -> None:
@@ -132,19 +130,14 @@ class CartPoleEnv(DesignEnvBase):
         sintheta = torch.sin(theta)
         temp = (force + self.polemass_length * theta_dot.square() * sintheta) / self.total_mass
         thetaacc = (self.gravity * sintheta - costheta * temp) / (
-            self.length
-            * (4.0 / 3.0 - self.masspole * costheta.square() / self.total_mass)
+            self.length * (4.0 / 3.0 - self.masspole * costheta.square() / self.total_mass)
         )
         xacc = temp - self.polemass_length * thetaacc * costheta / self.total_mass
         tau = self.tau
         new_x = x + tau * x_dot
         new_theta = theta + tau * theta_dot
-        new_state = torch.stack(
-            (new_x, x_dot + tau * xacc, new_theta, theta_dot + tau * thetaacc), dim=-1
-        )
+        new_state = torch.stack((new_x, x_dot + tau * xacc, new_theta, theta_dot + tau * thetaacc), dim=-1)
         self.state.copy_(new_state)
         # |v| > t is exactly (v < -t or v > t).
-        terminated = (new_x.abs() > self.x_threshold) | (
-            new_theta.abs() > self.theta_threshold_radians
-        )
+        terminated = (new_x.abs() > self.x_threshold) | (new_theta.abs() > self.theta_threshold_radians)
         return terminated, self._reward.clone()

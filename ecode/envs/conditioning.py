@@ -81,13 +81,11 @@ class DesignConditioning(Transform):
         out_key: NestedKey = "design",
     ) -> None:
         if not isinstance(space, DesignSpace):
-            raise ValueError(
-                f"space {space!r} is invalid: expected an ecode.envs.DesignSpace"
-            )
+            raise ValueError(f"space {space!r} is invalid: expected an ecode.envs.DesignSpace")
         super().__init__(in_keys=[], out_keys=[out_key])
         self.space = space
         self._explicit = design is not None
-        theta = space._check(space.default if design is None else design, torch.float64)
+        theta = space.validate(space.default if design is None else design, torch.float64)
         self.register_buffer("_design", theta.clone())
         self.register_buffer("_design_norm", self._normalized(theta))
         self._synced = False
@@ -171,7 +169,7 @@ class DesignConditioning(Transform):
         current = getattr(base, "design", None)
         if current is None:
             return
-        theta = self.space._check(current, torch.float64).to(self._design.device)
+        theta = self.space.validate(current, torch.float64).to(self._design.device)
         if theta.ndim == 1:
             theta = theta.expand_as(self._design).clone()
         if theta.shape == self._design.shape:
@@ -231,9 +229,7 @@ class DesignConditioning(Transform):
         tensordict.set(self.out_key, self._design_norm.clone())
         return tensordict
 
-    def _reset(
-        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
-    ) -> TensorDictBase:
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         return self._write(tensordict_reset)
 
     def _reset_on_native_autoreset(

@@ -36,31 +36,21 @@ class DesignParameter:
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
-            raise ValueError(
-                f"design parameter name {self.name!r} is invalid: must be a non-empty string"
-            )
+            raise ValueError(f"design parameter name {self.name!r} is invalid: must be a non-empty string")
         for field in _DICT_KEYS:
             value = getattr(self, field)
             try:
                 value = float(value)
             except (TypeError, ValueError):
-                raise ValueError(
-                    f"design parameter {self.name!r}: {field} {value!r} is not a number"
-                ) from None
+                raise ValueError(f"design parameter {self.name!r}: {field} {value!r} is not a number") from None
             if not math.isfinite(value):
-                raise ValueError(
-                    f"design parameter {self.name!r}: {field} {value} is not finite"
-                )
+                raise ValueError(f"design parameter {self.name!r}: {field} {value} is not finite")
             object.__setattr__(self, field, value)
         if not self.low < self.high:
-            raise ValueError(
-                f"design parameter {self.name!r}: low {self.low} must be smaller than "
-                f"high {self.high}"
-            )
+            raise ValueError(f"design parameter {self.name!r}: low {self.low} must be smaller than high {self.high}")
         if not self.low <= self.default <= self.high:
             raise ValueError(
-                f"design parameter {self.name!r}: default {self.default} is outside "
-                f"[{self.low}, {self.high}]"
+                f"design parameter {self.name!r}: default {self.default} is outside [{self.low}, {self.high}]"
             )
 
 
@@ -91,23 +81,17 @@ class DesignSpace:
         torch.Size([4, 1])
     """
 
-    def __init__(
-        self, parameters: Sequence[DesignParameter], *, name: str | None = None
-    ) -> None:
+    def __init__(self, parameters: Sequence[DesignParameter], *, name: str | None = None) -> None:
         parameters = tuple(parameters)
         if not parameters:
             raise ValueError("design space is empty: give at least one DesignParameter")
         for p in parameters:
             if not isinstance(p, DesignParameter):
-                raise ValueError(
-                    f"design space entry {p!r} is invalid: expected a DesignParameter"
-                )
+                raise ValueError(f"design space entry {p!r} is invalid: expected a DesignParameter")
         names = tuple(p.name for p in parameters)
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:
-            raise ValueError(
-                f"design space has duplicate parameter names {duplicates}: names must be unique"
-            )
+            raise ValueError(f"design space has duplicate parameter names {duplicates}: names must be unique")
         self._parameters = parameters
         self._name = name
         self._names = names
@@ -121,9 +105,7 @@ class DesignSpace:
         self._high32 = self._high64.float()
 
     @classmethod
-    def from_dict(
-        cls, spec: Mapping[str, Mapping[str, float]], *, name: str | None = None
-    ) -> DesignSpace:
+    def from_dict(cls, spec: Mapping[str, Mapping[str, float]], *, name: str | None = None) -> DesignSpace:
         """Builds a space from ``{param_name: {"low": .., "high": .., "default": ..}}``.
 
         ``default`` may be omitted, in which case the middle of the interval is
@@ -139,8 +121,7 @@ class DesignSpace:
         """
         if not isinstance(spec, Mapping):
             raise ValueError(
-                f"design space spec {spec!r} is invalid: expected a mapping "
-                "{name: {low, high, default}}"
+                f"design space spec {spec!r} is invalid: expected a mapping {{name: {{low, high, default}}}}"
             )
         parameters = []
         for param_name, bounds in spec.items():
@@ -152,15 +133,11 @@ class DesignSpace:
             unknown = sorted(str(k) for k in bounds if k not in _DICT_KEYS)
             if unknown:
                 raise ValueError(
-                    f"design parameter {param_name!r}: unknown keys {unknown}; "
-                    "allowed: low, high, default"
+                    f"design parameter {param_name!r}: unknown keys {unknown}; allowed: low, high, default"
                 )
             missing = [k for k in ("low", "high") if k not in bounds]
             if missing:
-                raise ValueError(
-                    f"design parameter {param_name!r}: missing {missing}; "
-                    "low and high are required"
-                )
+                raise ValueError(f"design parameter {param_name!r}: missing {missing}; low and high are required")
             low, high = bounds["low"], bounds["high"]
             default = bounds.get("default")
             if default is None:
@@ -173,10 +150,7 @@ class DesignSpace:
 
     def to_dict(self) -> dict[str, dict[str, float]]:
         """Inverse of :meth:`from_dict`."""
-        return {
-            p.name: {"low": p.low, "high": p.high, "default": p.default}
-            for p in self._parameters
-        }
+        return {p.name: {"low": p.low, "high": p.high, "default": p.default} for p in self._parameters}
 
     # ------------------------------------------------------------------ properties
     @property
@@ -229,10 +203,7 @@ class DesignSpace:
         return hash((self._parameters, self._name))
 
     def __repr__(self) -> str:
-        params = ", ".join(
-            f"{p.name}=[{p.low}, {p.high}] (default {p.default})"
-            for p in self._parameters
-        )
+        params = ", ".join(f"{p.name}=[{p.low}, {p.high}] (default {p.default})" for p in self._parameters)
         label = f"name={self._name!r}, " if self._name is not None else ""
         return f"{type(self).__name__}({label}{params})"
 
@@ -244,32 +215,41 @@ class DesignSpace:
         """Converts ``theta`` to a ``[..., dim]`` tensor, checking the last dim."""
         if isinstance(theta, torch.Tensor):
             if theta.is_complex() or theta.dtype == torch.bool:
-                raise ValueError(
-                    f"design dtype {theta.dtype} is invalid: expected real numbers"
-                )
+                raise ValueError(f"design dtype {theta.dtype} is invalid: expected real numbers")
             out = theta.to(dtype)
         else:
             try:
                 out = torch.as_tensor(theta, dtype=dtype)
             except (TypeError, ValueError, RuntimeError):
                 raise ValueError(
-                    f"design {theta!r} is invalid: expected a tensor or a sequence of "
-                    f"{self.dim} numbers"
+                    f"design {theta!r} is invalid: expected a tensor or a sequence of {self.dim} numbers"
                 ) from None
         if out.ndim == 0:
             out = out.reshape(1)
         if out.shape[-1] != self.dim:
             raise ValueError(
-                f"design has {out.shape[-1]} values but {self._label()} expects "
-                f"{self.dim}: ({', '.join(self._names)})"
+                f"design has {out.shape[-1]} values but {self._label()} expects {self.dim}: ({', '.join(self._names)})"
             )
         return out
 
-    def _check(self, theta, dtype: torch.dtype = torch.float32) -> torch.Tensor:
-        """Like :meth:`validate` but returns ``dtype`` (e.g. float64 for physics).
+    # ------------------------------------------------------------------ public API
+    def validate(self, theta, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+        """Checks a design (or a batch of designs) and returns it as a tensor.
 
-        The box test is made in float32 so a float32 copy of a bound (e.g.
+        The box test is made in float32, so that a float32 copy of a bound (e.g.
         ``float32(0.3) > 0.3``) is still accepted.
+
+        Args:
+            theta (tensor or sequence): shape ``[..., dim]``, own units. A bare
+                number is accepted for one-parameter spaces.
+            dtype (torch.dtype): the returned tensor's dtype (float64 for physics).
+
+        Returns:
+            ``dtype`` tensor of shape ``[..., dim]``.
+
+        Raises:
+            ValueError: wrong last-dimension length, or a value outside its
+                parameter's ``[low, high]`` (NaN included).
         """
         out = self._as_tensor(theta, dtype)
         if out.numel():
@@ -281,28 +261,8 @@ class DesignSpace:
                 row = bad[..., j].nonzero()[0]
                 value = float(out.detach().cpu()[(*row.tolist(), j)])
                 p = self._parameters[j]
-                raise ValueError(
-                    f"design parameter {p.name!r} = {value} is outside "
-                    f"[{p.low}, {p.high}]"
-                )
+                raise ValueError(f"design parameter {p.name!r} = {value} is outside [{p.low}, {p.high}]")
         return out
-
-    # ------------------------------------------------------------------ public API
-    def validate(self, theta) -> torch.Tensor:
-        """Checks a design (or a batch of designs) and returns it as a tensor.
-
-        Args:
-            theta (tensor or sequence): shape ``[..., dim]``, own units. A bare
-                number is accepted for one-parameter spaces.
-
-        Returns:
-            float32 tensor of shape ``[..., dim]``.
-
-        Raises:
-            ValueError: wrong last-dimension length, or a value outside its
-                parameter's ``[low, high]`` (NaN included).
-        """
-        return self._check(theta, torch.float32)
 
     def sample(self, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
         """Draws ``n`` designs uniformly from the box.
@@ -358,7 +318,6 @@ class DesignSpace:
         t = self._as_tensor(theta)
         if t.ndim != 1:
             raise ValueError(
-                f"design shape {list(t.shape)} is invalid for as_dict: expected one "
-                f"design of shape [{self.dim}]"
+                f"design shape {list(t.shape)} is invalid for as_dict: expected one design of shape [{self.dim}]"
             )
         return {n: float(v) for n, v in zip(self._names, t.tolist())}

@@ -6,6 +6,7 @@ from collections.abc import Callable
 from functools import partial
 from typing import NamedTuple
 
+import torch
 from torchrl.envs import EnvBase, TransformedEnv
 
 from ecode.envs._batched import check_num_envs
@@ -30,11 +31,15 @@ __all__ = [
 ]
 
 #: ``backend=`` values of the MuJoCo robots: the gymnasium env classes (the
-#: reference, default) or the natively batched reimplementation.
+#: reference) or the natively batched reimplementation (the default, as ``conf/env/*.yaml`` say).
 MUJOCO_BACKENDS: dict[str, type[MujocoEnvBase]] = {
     "gymnasium": MujocoDesignEnv,
     "batched": BatchedMujocoEnv,
 }
+
+
+#: physics threads of the batched backend when none are asked for (``env.nthread`` in ``conf/env/*.yaml``)
+BATCHED_NTHREAD = 2
 
 
 class EnvEntry(NamedTuple):
@@ -52,9 +57,7 @@ class EnvEntry(NamedTuple):
     design_space: DesignSpace
 
 
-def make_robot_env(
-    robot, num_envs: int = 1, design=None, *, backend: str = "gymnasium", **kwargs
-) -> MujocoEnvBase:
+def make_robot_env(robot, num_envs: int = 1, design=None, *, backend: str = "batched", **kwargs) -> MujocoEnvBase:
     """Builds a MuJoCo robot env with the chosen backend.
 
     Args:
@@ -63,18 +66,18 @@ def make_robot_env(
         design (tensor or sequence, optional): ``[dim]`` or ``[num_envs, dim]``, own units.
 
     Keyword Args:
-        backend (str): ``"gymnasium"`` (default: :class:`~ecode.envs.MujocoDesignEnv`,
-            gymnasium's env classes, the reference) or ``"batched"``
-            (:class:`~ecode.envs.mujoco.BatchedMujocoEnv`: the same env computed
-            natively in batch, faster).
+        backend (str): ``"batched"`` (default: :class:`~ecode.envs.mujoco.BatchedMujocoEnv`,
+            the env computed natively in batch, with ``nthread`` physics threads,
+            :data:`BATCHED_NTHREAD` unless given) or ``"gymnasium"``
+            (:class:`~ecode.envs.MujocoDesignEnv`: gymnasium's env classes, the reference).
         **kwargs: the env class's keyword arguments.
     """
     try:
         cls = MUJOCO_BACKENDS[backend]
     except (KeyError, TypeError):
-        raise ValueError(
-            f"backend={backend!r} is invalid: choose from {', '.join(MUJOCO_BACKENDS)}"
-        ) from None
+        raise ValueError(f"backend={backend!r} is invalid: choose from {', '.join(MUJOCO_BACKENDS)}") from None
+    if backend == "batched":
+        kwargs.setdefault("nthread", BATCHED_NTHREAD)
     return cls(robot, num_envs, design, **kwargs)
 
 
@@ -122,9 +125,7 @@ def register_env(
     if not callable(factory):
         raise ValueError(f"factory {factory!r} for env {name!r} is not callable")
     if not isinstance(design_space, DesignSpace):
-        raise ValueError(
-            f"design_space {design_space!r} for env {name!r} is invalid: expected a DesignSpace"
-        )
+        raise ValueError(f"design_space {design_space!r} for env {name!r} is invalid: expected a DesignSpace")
     ENVS[name] = EnvEntry(factory, design_space)
 
 
@@ -137,9 +138,7 @@ def _entry(name: str) -> EnvEntry:
     try:
         return ENVS[name]
     except (KeyError, TypeError):
-        raise ValueError(
-            f"unknown env {name!r}: choose from {', '.join(env_names())}"
-        ) from None
+        raise ValueError(f"unknown env {name!r}: choose from {', '.join(env_names())}") from None
 
 
 def get_design_space(name: str) -> DesignSpace:
@@ -178,10 +177,10 @@ def make_env(
         device (torch.device or str): device of the env.
         **env_kwargs: forwarded to the env factory (e.g. ``shaped=False`` or
             ``max_episode_steps=200`` for cartpole; for the MuJoCo robots,
-            ``backend="gymnasium"`` (default, :class:`~ecode.envs.MujocoDesignEnv`)
-            or ``backend="batched"`` (:class:`~ecode.envs.mujoco.BatchedMujocoEnv`,
-            the same env computed natively in batch), the env class's keyword
-            arguments and the gymnasium env class's kwargs).
+            ``backend="batched"`` (default, :class:`~ecode.envs.mujoco.BatchedMujocoEnv`,
+            computed natively in batch) or ``backend="gymnasium"``
+            (:class:`~ecode.envs.MujocoDesignEnv`, gymnasium's env classes), the env
+            class's keyword arguments and the gymnasium env class's kwargs).
 
     Examples:
         >>> env = make_env("cartpole", design=[1.0], num_envs=4, seed=0)
@@ -193,14 +192,11 @@ def make_env(
     num_envs = check_num_envs(num_envs)
     space = entry.design_space
     if design is not None:
-        theta = space._check(design, space._low64.dtype)
+        theta = space.validate(design, torch.float64)
         if theta.ndim != 1 and theta.shape != (num_envs, space.dim):
             raise ValueError(
-                f"design shape {list(theta.shape)} is invalid: expected [{space.dim}] or "
-                f"[{num_envs}, {space.dim}]"
+                f"design shape {list(theta.shape)} is invalid: expected [{space.dim}] or [{num_envs}, {space.dim}]"
             )
         design = theta
-    base = entry.factory(
-        num_envs=num_envs, design=design, seed=seed, device=device, **env_kwargs
-    )
+    base = entry.factory(num_envs=num_envs, design=design, seed=seed, device=device, **env_kwargs)
     return TransformedEnv(base, DesignConditioning(space, design))

@@ -46,22 +46,18 @@ def _read_space(space: Any) -> tuple[tuple[str, ...], tuple[float, ...], tuple[f
     try:
         names, low, high = space.names, space.low, space.high
     except AttributeError as err:
-        raise TypeError(
-            f"space={space!r} is invalid: it must have .names, .low and .high"
-        ) from err
+        raise TypeError(f"space={space!r} is invalid: it must have .names, .low and .high") from err
     names = tuple(str(n) for n in names)
     low = tuple(float(x) for x in low)
     high = tuple(float(x) for x in high)
     if not (len(names) == len(low) == len(high)):
         raise ValueError(
-            f"space has {len(names)} names, {len(low)} lows and {len(high)} highs: "
-            "they must have the same length"
+            f"space has {len(names)} names, {len(low)} lows and {len(high)} highs: they must have the same length"
         )
     for name, lo, hi in zip(names, low, high):
         if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
             raise ValueError(
-                f"space bounds for {name!r} are invalid: low={lo}, high={hi}; "
-                "they must be finite with low <= high"
+                f"space bounds for {name!r} are invalid: low={lo}, high={hi}; they must be finite with low <= high"
             )
     return names, low, high
 
@@ -72,16 +68,13 @@ def _read_schedule(
     out = []
     for bracket, rungs in schedule:
         bracket = check_int(bracket, "bracket", 0)
-        rungs = tuple(
-            (check_int(n, "n_i", 1), check_int(r, "r_i", 1)) for n, r in rungs
-        )
+        rungs = tuple((check_int(n, "n_i", 1), check_int(r, "r_i", 1)) for n, r in rungs)
         if not rungs:
             raise ValueError(f"bracket {bracket} has no rungs: it needs at least one")
         for (n, _), (n_next, _) in zip(rungs, rungs[1:]):
             if n_next > n:
                 raise ValueError(
-                    f"bracket {bracket} promotes {n_next} of {n} configs: "
-                    "n_i must not increase from rung to rung"
+                    f"bracket {bracket} promotes {n_next} of {n} configs: n_i must not increase from rung to rung"
                 )
         out.append((bracket, rungs))
     if not out:
@@ -167,9 +160,7 @@ class Scheduler:
     @property
     def pending(self) -> tuple[Trial, ...]:
         """Trials asked but not yet told, in ask order."""
-        return tuple(
-            self._trials[t] for t in self._batch_trial_ids if t not in self._scores
-        )
+        return tuple(self._trials[t] for t in self._batch_trial_ids if t not in self._scores)
 
     @property
     def results(self) -> tuple[tuple[Trial, float], ...]:
@@ -226,9 +217,7 @@ class Scheduler:
         if tid in self._scores:
             raise ValueError(f"trial_id={tid} was already told: tell each trial once")
         if tid not in self._trials or self._trials[tid] != trial:
-            raise ValueError(
-                f"trial={trial!r} is unknown: only trials returned by ask() can be told"
-            )
+            raise ValueError(f"trial={trial!r} is unknown: only trials returned by ask() can be told")
         if isinstance(score, bool) or not isinstance(score, numbers.Real):
             raise ValueError(f"score={score!r} is invalid: score must be a real number")
         score = float(score)
@@ -281,9 +270,7 @@ class Scheduler:
             return
         n_next = rungs[self._rung_pos + 1][0]
         ranked = sorted(self._batch_trial_ids, key=lambda t: (-self._scores[t], t))
-        self._batch = [
-            (self._trials[t].config_id, self._trials[t].design) for t in ranked[:n_next]
-        ]
+        self._batch = [(self._trials[t].config_id, self._trials[t].design) for t in ranked[:n_next]]
         self._rung_pos += 1
         self._batch_trial_ids = []
         self._batch_told = 0
@@ -333,16 +320,13 @@ class Scheduler:
         """
         version = state.get("version")
         if version != STATE_VERSION:
-            raise ValueError(
-                f"state version={version!r} is unsupported: expected {STATE_VERSION}"
-            )
+            raise ValueError(f"state version={version!r} is unsupported: expected {STATE_VERSION}")
         mine = self._config()
         theirs = state["config"]
         for key in mine:
             if theirs.get(key) != mine[key]:
                 raise ValueError(
-                    f"state config {key}={theirs.get(key)!r} does not match this "
-                    f"scheduler's {key}={mine[key]!r}"
+                    f"state config {key}={theirs.get(key)!r} does not match this scheduler's {key}={mine[key]!r}"
                 )
         rng = np.random.Generator(np.random.PCG64())
         rng.bit_generator.state = copy.deepcopy(state["rng"])

@@ -37,9 +37,7 @@ def max_bracket(max_resource: int, eta: int) -> int:
     return s
 
 
-def hyperband_brackets(
-    max_resource: int, eta: int, rounding: str = "li"
-) -> list[list[tuple[int, int]]]:
+def hyperband_brackets(max_resource: int, eta: int, rounding: str = "li") -> list[list[tuple[int, int]]]:
     """Returns the HyperBand schedule as one list of rungs per bracket.
 
     The result is indexed by bracket ``F = 0 .. F_max`` (``F_max`` from
@@ -69,9 +67,7 @@ def hyperband_brackets(
         [[(1, 1)]]
     """
     if rounding not in ROUNDINGS:
-        raise ValueError(
-            f"rounding={rounding!r} is invalid: rounding must be one of {ROUNDINGS}"
-        )
+        raise ValueError(f"rounding={rounding!r} is invalid: rounding must be one of {ROUNDINGS}")
     f_max = max_bracket(max_resource, eta)
     brackets = []
     for f in range(f_max + 1):

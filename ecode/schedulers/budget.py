@@ -39,7 +39,7 @@ def steps_per_unit(
         >>> steps_per_unit(1000, 423, 1, 2048)
         Traceback (most recent call last):
         ...
-        ValueError: budget.total_steps=1000 is too small: the schedule needs 423 resource units and its smallest trial (1 units) needs at least 2048 steps (one PPO batch); the minimum is budget.total_steps=866304
+        ValueError: budget.total_steps=1000 is too small: ... the minimum is budget.total_steps=866304
     """
     total_steps = check_int(total_steps, "budget.total_steps", 1)
     total_resource = check_int(total_resource, "total_resource", 1)

@@ -24,9 +24,16 @@ from .brackets import hyperband_brackets, total_resource
 ValueFn = Callable[[Sequence[Sequence[float]], Sequence[float]], Sequence[float]]
 
 
-def particle_swarm(objective: Callable[[np.ndarray], np.ndarray], dim: int, rng: np.random.Generator,
-                   particles: int = 32, iterations: int = 30, inertia: float = 0.7,
-                   cognitive: float = 1.5, social: float = 1.5) -> np.ndarray:
+def particle_swarm(
+    objective: Callable[[np.ndarray], np.ndarray],
+    dim: int,
+    rng: np.random.Generator,
+    particles: int = 32,
+    iterations: int = 30,
+    inertia: float = 0.7,
+    cognitive: float = 1.5,
+    social: float = 1.5,
+) -> np.ndarray:
     """Maximises ``objective`` (a batch ``[particles, dim]`` -> ``[particles]``) over ``[-1, 1]^dim``.
 
     Global-best particle swarm optimisation with positions clipped to the box;
@@ -90,13 +97,23 @@ class Coadaptation(Scheduler):
     #: the runner binds this to the shared critic's value estimate
     needs_value_fn = True
 
-    def __init__(self, space: Any, resource: int = 9, n_trials: int | None = None, initial_random: int = 3,
-                 particles: int = 32, iterations: int = 30, max_resource: int = 27, eta: int = 3,
-                 seed: int = 0) -> None:
+    def __init__(
+        self,
+        space: Any,
+        resource: int = 9,
+        n_trials: int | None = None,
+        initial_random: int = 3,
+        particles: int = 32,
+        iterations: int = 30,
+        max_resource: int = 27,
+        eta: int = 3,
+        seed: int = 0,
+    ) -> None:
         self.resource = check_int(resource, "resource", 1)
         if n_trials is None:
-            budget = total_resource(hyperband_brackets(check_int(max_resource, "max_resource", 1),
-                                                       check_int(eta, "eta", 2)))
+            budget = total_resource(
+                hyperband_brackets(check_int(max_resource, "max_resource", 1), check_int(eta, "eta", 2))
+            )
             n_trials = max(1, budget // self.resource)
         self.n_trials_total = check_int(n_trials, "n_trials", 1)
         self.initial_random = check_int(initial_random, "initial_random", 1)
@@ -114,8 +131,10 @@ class Coadaptation(Scheduler):
         if not self.optimised(k):
             return super()._new_designs(n)
         if self.value_fn is None:
-            raise RuntimeError("Coadaptation needs value_fn (designs, start_design) -> values before its "
-                               f"design {k}: bind it, e.g. scheduler.value_fn = trainer.design_values")
+            raise RuntimeError(
+                "Coadaptation needs value_fn (designs, start_design) -> values before its "
+                f"design {k}: bind it, e.g. scheduler.value_fn = trainer.design_values"
+            )
         start = self._trials[max(self._trials)].design  # the design trained last
 
         def objective(u: np.ndarray) -> np.ndarray:
@@ -126,6 +145,9 @@ class Coadaptation(Scheduler):
 
     def _config(self) -> dict[str, Any]:
         config = super()._config()
-        config["coadaptation"] = {"initial_random": self.initial_random, "particles": self.particles,
-                                  "iterations": self.iterations}
+        config["coadaptation"] = {
+            "initial_random": self.initial_random,
+            "particles": self.particles,
+            "iterations": self.iterations,
+        }
         return config

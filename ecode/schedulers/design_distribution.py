@@ -50,13 +50,16 @@ class _Adam:
         for k, g in grads.items():
             self.m[k] = b1 * self.m[k] + (1 - b1) * g
             self.v[k] = b2 * self.v[k] + (1 - b2) * g * g
-            m_hat = self.m[k] / (1 - b1 ** self.t)
-            v_hat = self.v[k] / (1 - b2 ** self.t)
+            m_hat = self.m[k] / (1 - b1**self.t)
+            v_hat = self.v[k] / (1 - b2**self.t)
             params[k] = params[k] + self.lr * m_hat / (np.sqrt(v_hat) + self.eps)
 
     def state_dict(self) -> dict[str, Any]:
-        return {"t": self.t, "m": {k: v.tolist() for k, v in self.m.items()},
-                "v": {k: v.tolist() for k, v in self.v.items()}}
+        return {
+            "t": self.t,
+            "m": {k: v.tolist() for k, v in self.m.items()},
+            "v": {k: v.tolist() for k, v in self.v.items()},
+        }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.t = int(state["t"])
@@ -112,13 +115,22 @@ class DesignDistributionSearch(Scheduler):
         (4, 13)
     """
 
-    def __init__(self, space: Any, designs_per_round: int = 8, resource: int = 1, rounds: int | None = None,
-                 max_resource: int = 27, eta: int = 3, seed: int = 0) -> None:
+    def __init__(
+        self,
+        space: Any,
+        designs_per_round: int = 8,
+        resource: int = 1,
+        rounds: int | None = None,
+        max_resource: int = 27,
+        eta: int = 3,
+        seed: int = 0,
+    ) -> None:
         self.designs_per_round = check_int(designs_per_round, "designs_per_round", 2)
         self.resource = check_int(resource, "resource", 1)
         if rounds is None:
-            budget = total_resource(hyperband_brackets(check_int(max_resource, "max_resource", 1),
-                                                       check_int(eta, "eta", 2)))
+            budget = total_resource(
+                hyperband_brackets(check_int(max_resource, "max_resource", 1), check_int(eta, "eta", 2))
+            )
             rounds = max(1, budget // (self.designs_per_round * self.resource))
         self.rounds = check_int(rounds, "rounds", 1)
         schedule = [(r, [(self.designs_per_round, self.resource)]) for r in range(self.rounds)]
@@ -227,9 +239,20 @@ class NLimb(DesignDistributionSearch):
         (True, 321)
     """
 
-    def __init__(self, space: Any, components: int = 4, init_std: float = 0.5, min_std: float = 0.05,
-                 lr: float = 0.05, designs_per_round: int = 8, resource: int = 1, rounds: int | None = None,
-                 max_resource: int = 27, eta: int = 3, seed: int = 0) -> None:
+    def __init__(
+        self,
+        space: Any,
+        components: int = 4,
+        init_std: float = 0.5,
+        min_std: float = 0.05,
+        lr: float = 0.05,
+        designs_per_round: int = 8,
+        resource: int = 1,
+        rounds: int | None = None,
+        max_resource: int = 27,
+        eta: int = 3,
+        seed: int = 0,
+    ) -> None:
         self.components = check_int(components, "components", 1)
         self.init_std = check_float(init_std, "init_std", 0.0)
         self.min_std = check_float(min_std, "min_std", 0.0)
@@ -277,8 +300,9 @@ class NLimb(DesignDistributionSearch):
     def _prune(self) -> None:
         """Eliminates the live half with the lowest mean score since the last pruning."""
         live = np.flatnonzero(self._alive)
-        mean = np.where(self._score_count[live] > 0, self._score_sum[live] / np.maximum(self._score_count[live], 1),
-                        -np.inf)
+        mean = np.where(
+            self._score_count[live] > 0, self._score_sum[live] / np.maximum(self._score_count[live], 1), -np.inf
+        )
         keep = max(1, len(live) // 2)
         ranked = live[np.argsort(-mean, kind="stable")]
         self._alive[ranked[keep:]] = False
@@ -294,13 +318,23 @@ class NLimb(DesignDistributionSearch):
         return self._means[live[int(np.argmax(mean))]].copy()
 
     def _hyperparameters(self) -> dict[str, Any]:
-        return {"kind": "nlimb", "components": self.components, "init_std": self.init_std,
-                "min_std": self.min_std, "lr": self.lr}
+        return {
+            "kind": "nlimb",
+            "components": self.components,
+            "init_std": self.init_std,
+            "min_std": self.min_std,
+            "lr": self.lr,
+        }
 
     def _dist_state(self) -> dict[str, Any]:
-        return {"means": self._means.tolist(), "log_stds": self._log_stds.tolist(),
-                "alive": self._alive.tolist(), "score_sum": self._score_sum.tolist(),
-                "score_count": self._score_count.tolist(), "adam": self._adam.state_dict()}
+        return {
+            "means": self._means.tolist(),
+            "log_stds": self._log_stds.tolist(),
+            "alive": self._alive.tolist(),
+            "score_sum": self._score_sum.tolist(),
+            "score_count": self._score_count.tolist(),
+            "adam": self._adam.state_dict(),
+        }
 
     def _load_dist_state(self, state: dict[str, Any]) -> None:
         self._means = np.asarray(state["means"], dtype=float)
@@ -346,9 +380,21 @@ class Transform2ActDesign(DesignDistributionSearch):
         True
     """
 
-    def __init__(self, space: Any, init_std: float = 0.5, min_std: float = 0.05, lr: float = 0.05,
-                 ppo_epochs: int = 10, clip_epsilon: float = 0.2, designs_per_round: int = 8, resource: int = 1,
-                 rounds: int | None = None, max_resource: int = 27, eta: int = 3, seed: int = 0) -> None:
+    def __init__(
+        self,
+        space: Any,
+        init_std: float = 0.5,
+        min_std: float = 0.05,
+        lr: float = 0.05,
+        ppo_epochs: int = 10,
+        clip_epsilon: float = 0.2,
+        designs_per_round: int = 8,
+        resource: int = 1,
+        rounds: int | None = None,
+        max_resource: int = 27,
+        eta: int = 3,
+        seed: int = 0,
+    ) -> None:
         self.init_std = check_float(init_std, "init_std", 0.0)
         self.min_std = check_float(min_std, "min_std", 0.0)
         self.lr = check_float(lr, "lr", 0.0)
@@ -377,8 +423,10 @@ class Transform2ActDesign(DesignDistributionSearch):
             weight = (live * ratio * advantages)[:, None] / len(u)  # d(ρA)/dθ = ρA ∇ log π
             inv_var = np.exp(-2 * params["log_std"])
             diff = u - params["mean"]
-            grads = {"mean": (weight * diff * inv_var).sum(0),
-                     "log_std": (weight * (diff * diff * inv_var - 1.0)).sum(0)}
+            grads = {
+                "mean": (weight * diff * inv_var).sum(0),
+                "log_std": (weight * (diff * diff * inv_var - 1.0)).sum(0),
+            }
             self._adam.ascend(params, grads)
             params["log_std"] = np.maximum(params["log_std"], math.log(self.min_std))
         self._mean, self._log_std = params["mean"], params["log_std"]
@@ -387,8 +435,14 @@ class Transform2ActDesign(DesignDistributionSearch):
         return self._mean.copy()
 
     def _hyperparameters(self) -> dict[str, Any]:
-        return {"kind": "transform2act", "init_std": self.init_std, "min_std": self.min_std, "lr": self.lr,
-                "ppo_epochs": self.ppo_epochs, "clip_epsilon": self.clip_epsilon}
+        return {
+            "kind": "transform2act",
+            "init_std": self.init_std,
+            "min_std": self.min_std,
+            "lr": self.lr,
+            "ppo_epochs": self.ppo_epochs,
+            "clip_epsilon": self.clip_epsilon,
+        }
 
     def _dist_state(self) -> dict[str, Any]:
         return {"mean": self._mean.tolist(), "log_std": self._log_std.tolist(), "adam": self._adam.state_dict()}

@@ -61,9 +61,7 @@ class Trial:
         names = [f.name for f in fields(cls)]
         missing = [name for name in names if name not in data]
         if missing:
-            raise ValueError(
-                f"trial dict is missing keys {missing}: it needs all of {names}"
-            )
+            raise ValueError(f"trial dict is missing keys {missing}: it needs all of {names}")
         return cls(
             trial_id=int(data["trial_id"]),
             config_id=int(data["config_id"]),

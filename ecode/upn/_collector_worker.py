@@ -7,6 +7,7 @@ socket at given rollout steps), close the trial, stop. Each reply is ``("ok", va
 ``("error", exception)``; the trainer raises the exception (a
 :class:`~ecode.envs.DesignFailure` is scored there).
 """
+
 from __future__ import annotations
 
 import collections

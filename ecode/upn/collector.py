@@ -17,6 +17,7 @@ scaled as ``RewardScaling(loc=0, scale=reward_scale)`` scales it. For the same
 seeds the batches are bit for bit those of the ``Collector`` path
 (``tests/upn/test_collector.py``); ``ppo.collector=torchrl`` selects that path.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
@@ -26,7 +27,7 @@ from tensordict import TensorDict
 from torchrl.envs import Compose, TransformedEnv
 
 from ecode.envs.conditioning import DesignConditioning
-from ecode.upn.networks import UPNSampler
+from ecode.upn.networks import UPNSampler, action_box
 
 __all__ = ["FastCollector", "check_fast_collectable", "fast_collectable"]
 
@@ -105,8 +106,16 @@ class FastCollector:
         (2, torch.Size([4, 8]), torch.Size([4, 8, 1]))
     """
 
-    def __init__(self, env, actor, *, rollout_length: int, iterations: int, reward_scale: float = 1.0,
-                 first_cut: torch.Tensor | None = None):
+    def __init__(
+        self,
+        env,
+        actor,
+        *,
+        rollout_length: int,
+        iterations: int,
+        reward_scale: float = 1.0,
+        first_cut: torch.Tensor | None = None,
+    ):
         check_fast_collectable(env)
         self.env, self.base = env, env.base_env
         self.sampler = UPNSampler(actor)
@@ -117,9 +126,13 @@ class FastCollector:
             raise ValueError(f"first_cut has shape {list(first_cut.shape)}: it needs one step count per sub-env, [{n}]")
         self.first_cut = None if first_cut is None or not first_cut.any() else first_cut.long().reshape(n, 1)
         self.before_step: Callable[[int], None] | None = None
+        # an unbounded action distribution's samples are clipped to the action box for the env only (the batch
+        # keeps the sample, whose log-prob PPO needs); a bounded one's are inside it already
+        self.action_bounds = action_box(env.action_spec) if self.sampler.unbounded else None
 
     def __iter__(self) -> Iterator[TensorDict]:
         env, base, sample = self.env, self.base, self.sampler
+        bounds = self.action_bounds
         n, steps = env.batch_size[0], self.rollout_length
         first = env.reset()
         obs, design = first["observation"], first["design"]
@@ -134,7 +147,8 @@ class FastCollector:
                     before_step(t)
                 with torch.no_grad():
                     action, log_prob = sample(obs, design)
-                out = base._step(TensorDict({"action": action}, batch_size=env.batch_size))
+                env_action = action if bounds is None else action.clamp(*bounds)
+                out = base._step(TensorDict({"action": env_action}, batch_size=env.batch_size))
                 reward, done = out.get("reward"), out.get("done")
                 step += 1
                 if step in cut_steps:
@@ -144,9 +158,14 @@ class FastCollector:
                         out.set("done", done)
                         out.set("truncated", out.get("truncated") | forced)
                 episode_reward = episode_reward + reward
-                row = {"observation": obs, "action": action, "action_log_prob": log_prob,
-                       "episode_reward": episode_reward, "next_observation": out.get("observation"),
-                       **{key: out.get(key) for key in _STEP_KEYS[1:]}}
+                row = {
+                    "observation": obs,
+                    "action": action,
+                    "action_log_prob": log_prob,
+                    "episode_reward": episode_reward,
+                    "next_observation": out.get("observation"),
+                    **{key: out.get(key) for key in _STEP_KEYS[1:]},
+                }
                 for key, value in row.items():
                     buf = buffers.get(key)
                     if buf is None:

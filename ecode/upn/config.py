@@ -1,4 +1,5 @@
 """PPO settings of the UPN trainer (mirrored by ``conf/ppo/*.yaml``)."""
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
@@ -6,6 +7,7 @@ from dataclasses import asdict, dataclass, field
 SCORE_MODES = ("train", "train_started", "eval")
 POLICY_MODES = ("shared", "per_design")
 COLLECTORS = ("auto", "fast", "torchrl")
+DISTRIBUTIONS = ("tanh_normal", "normal")  # the continuous policy's action distribution (ecode.upn.make_upn)
 SCALE_FLOOR = 0.01  # the least scale of a continuous policy: tensordict's biased softplus's minimum
 
 
@@ -99,6 +101,9 @@ class PPOConfig:
     hidden_sizes: list[int] = field(default_factory=lambda: [64, 64, 64])
     normalize_observations: bool = False
     init_scale: float = 1.0
+    independent_scale: bool = False
+    distribution: str = "tanh_normal"
+    orthogonal_init: bool = False
     reward_scale: float = 1.0
     score: str = "train"
     score_episodes: int = 10
@@ -110,43 +115,86 @@ class PPOConfig:
     stagger: float = 0.0
 
     def __post_init__(self):
-        for name in ("num_envs", "frames_per_batch", "epochs", "minibatch_size",
-                     "score_episodes", "eval_episodes"):
+        # Types are checked by OmegaConf when the config is composed (ecode.config registers this class as
+        # the schema of ``ppo``); these are the checks of values and of settings that need each other.
+        self._check_values()
+        self._check_combinations()
+        self.hidden_sizes = [int(h) for h in self.hidden_sizes]
+
+    def _check_values(self) -> None:
+        for name in ("num_envs", "frames_per_batch", "epochs", "minibatch_size", "score_episodes", "eval_episodes"):
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ValueError(f"ppo.{name}={value!r} is invalid: must be an integer >= 1")
-        if self.min_steps_per_env is not None and (not isinstance(self.min_steps_per_env, int)
-                                                   or self.min_steps_per_env < 1):
-            raise ValueError(f"ppo.min_steps_per_env={self.min_steps_per_env!r} is invalid: "
-                             "must be null (= the env's episode limit) or an integer >= 1")
-        if self.score not in SCORE_MODES:
-            raise ValueError(f"ppo.score={self.score!r} is invalid: choose from {', '.join(SCORE_MODES)}")
-        if self.collector not in COLLECTORS:
-            raise ValueError(f"ppo.collector={self.collector!r} is invalid: choose from {', '.join(COLLECTORS)}")
-        if not self.reward_scale > 0:
-            raise ValueError(f"ppo.reward_scale={self.reward_scale!r} is invalid: must be > 0")
+        if self.min_steps_per_env is not None and (
+            not isinstance(self.min_steps_per_env, int) or self.min_steps_per_env < 1
+        ):
+            raise ValueError(
+                f"ppo.min_steps_per_env={self.min_steps_per_env!r} is invalid: "
+                "must be null (= the env's episode limit) or an integer >= 1"
+            )
+        for name, choices in (("score", SCORE_MODES), ("collector", COLLECTORS), ("distribution", DISTRIBUTIONS)):
+            if getattr(self, name) not in choices:
+                raise ValueError(f"ppo.{name}={getattr(self, name)!r} is invalid: choose from {', '.join(choices)}")
+        for name in ("reward_scale", "lr"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"ppo.{name}={getattr(self, name)!r} is invalid: must be > 0")
         if not self.init_scale > SCALE_FLOOR:
-            raise ValueError(f"ppo.init_scale={self.init_scale!r} is invalid: must be > {SCALE_FLOOR} (the scale's floor)")
-        if not self.lr > 0:
-            raise ValueError(f"ppo.lr={self.lr!r} is invalid: must be > 0")
-        if not isinstance(self.overlap, bool):
-            raise ValueError(f"ppo.overlap={self.overlap!r} is invalid: choose from true, false")
-        if self.overlap and self.collector == "torchrl":
-            raise ValueError("ppo.overlap=true collects with ecode's FastCollector in a second process: "
-                             "it needs ppo.collector=fast or auto, got torchrl")
-        if not isinstance(self.overlap_refresh, bool):
-            raise ValueError(f"ppo.overlap_refresh={self.overlap_refresh!r} is invalid: choose from true, false")
-        if self.overlap_refresh and not self.overlap:
-            raise ValueError("ppo.overlap_refresh=true refreshes the weights of ppo.overlap's collector process: "
-                             "it needs ppo.overlap=true")
+            raise ValueError(
+                f"ppo.init_scale={self.init_scale!r} is invalid: must be > {SCALE_FLOOR} (the scale's floor)"
+            )
         if isinstance(self.stagger, bool) or not isinstance(self.stagger, (int, float)) or not 0 <= self.stagger <= 1:
             raise ValueError(f"ppo.stagger={self.stagger!r} is invalid: must be a fraction of sub-envs in [0, 1]")
-        if self.stagger and self.collector == "torchrl":
-            raise ValueError(f"ppo.stagger={self.stagger} cuts episodes in ecode's FastCollector: "
-                             "it needs ppo.collector=fast or auto, got torchrl (or set ppo.stagger=0)")
-        if not isinstance(self.compile, bool) and self.compile != "auto":
+        if self.compile not in (True, False, "auto"):
             raise ValueError(f"ppo.compile={self.compile!r} is invalid: choose from true, false, auto")
-        self.hidden_sizes = [int(h) for h in self.hidden_sizes]
+
+    def _check_combinations(self) -> None:
+        if self.overlap and self.collector == "torchrl":
+            raise ValueError(
+                "ppo.overlap=true collects with ecode's FastCollector in a second process: "
+                "it needs ppo.collector=fast or auto, got torchrl"
+            )
+        if self.overlap_refresh and not self.overlap:
+            raise ValueError(
+                "ppo.overlap_refresh=true refreshes the weights of ppo.overlap's collector process: "
+                "it needs ppo.overlap=true"
+            )
+        if self.distribution == "normal" and self.collector == "torchrl":
+            raise ValueError(
+                "ppo.distribution=normal clips the actions the env gets in ecode's FastCollector: "
+                "it needs ppo.collector=fast or auto, got torchrl"
+            )
+        if self.stagger and self.collector == "torchrl":
+            raise ValueError(
+                f"ppo.stagger={self.stagger} cuts episodes in ecode's FastCollector: "
+                "it needs ppo.collector=fast or auto, got torchrl (or set ppo.stagger=0)"
+            )
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def for_env(cls, env: str, overrides: list[str] | tuple[str, ...] = ()) -> PPOConfig:
+        """The PPO settings that ``python -m ecode.train env=<env> <overrides>`` runs with.
+
+        Examples:
+            >>> PPOConfig.for_env("hopper").overlap, PPOConfig.for_env("cartpole").epochs
+            (True, 2)
+        """
+        from omegaconf import OmegaConf
+
+        from ecode.config import compose  # the config package imports this module
+
+        return cls(**OmegaConf.to_container(compose([f"env={env}", *overrides]).ppo, resolve=True))
+
+    def network_kwargs(self) -> dict:
+        """The keyword arguments of :func:`~ecode.upn.make_upn` that these settings fix (a saved policy needs
+        the same to load)."""
+        return {
+            "hidden_sizes": list(self.hidden_sizes),
+            "normalize_observations": self.normalize_observations,
+            "init_scale": self.init_scale,
+            "independent_scale": self.independent_scale,
+            "distribution": self.distribution,
+            "orthogonal_init": self.orthogonal_init,
+        }

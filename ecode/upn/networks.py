@@ -5,45 +5,29 @@ concatenated with the normalised design θ (the ``"design"`` entry that
 :class:`~ecode.envs.DesignConditioning` writes). Sharing one such network across
 designs lets what is learned on one body warm-start the next.
 """
+
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import torch
-from tensordict import TensorDictBase
 from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
+from tensordict.nn.distributions import AddStateIndependentNormalScale
 from torch import nn
+from torch.distributions import Categorical
 from torchrl.data import Categorical as CategoricalSpec
 from torchrl.data import OneHot, TensorSpec
-from torchrl.modules import MLP, ProbabilisticActor, TanhNormal
+from torchrl.modules import MLP, IndependentNormal, ProbabilisticActor, TanhNormal
 
-from ecode.upn.config import SCALE_FLOOR
+from ecode.upn.config import DISTRIBUTIONS, SCALE_FLOOR
 from ecode.upn.normalization import RunningNorm
-from torch.distributions import Categorical
 
 IN_KEYS = ("observation", "design")
-
-
-class _TensorWriter(TensorDictModule):
-    """A ``TensorDictModule`` that writes its plain-tensor outputs straight into the input tensordict.
-
-    tensordict 0.14's ``TensorDictModule`` passes every output through
-    ``TensorDict.from_any``, which runs ``importlib.util.find_spec("pandas")``
-    (a ``sys.path`` scan) on each call: about 15% of a PPO minibatch step of the
-    UPN on this machine (profile in ``benchmarks/results/throughput.md``). Other
-    outputs, and calls with a separate output tensordict, take the library's path.
-    """
-
-    def _write_to_tensordict(self, tensordict, tensors, tensordict_out=None, out_keys=None):
-        out_keys = self.out_keys_source if out_keys is None else out_keys
-        if tensordict_out is not None or self.inplace is not True or len(tensors) != len(out_keys) or not all(
-            isinstance(t, torch.Tensor) and not isinstance(t, TensorDictBase) for t in tensors
-        ):
-            return super()._write_to_tensordict(tensordict, tensors, tensordict_out, out_keys)
-        for key, tensor in zip(out_keys, tensors):
-            if key != "_":
-                tensordict.set(key, tensor)
-        return tensordict
+#: action distributions whose samples may leave the action box (the env gets them clipped)
+UNBOUNDED_DISTRIBUTIONS = (IndependentNormal,)
+#: the modules that turn a continuous actor's trunk output into ``(loc, scale)``
+SCALE_HEADS = (NormalParamExtractor, AddStateIndependentNormalScale)
 
 
 class UPNTrunk(nn.Module):
@@ -93,9 +77,12 @@ class UPNSampler:
         if len(trunks) != 1:
             raise ValueError(f"UPNSampler needs an actor built by make_upn (one UPNTrunk), got {type(actor).__name__}")
         self.trunk = trunks[0]
-        self.split = next((m for m in actor.modules() if isinstance(m, NormalParamExtractor)), None)
+        # the module that maps the trunk's output to (loc, scale), None for a categorical actor
+        self.split = next((m for m in actor.modules() if isinstance(m, SCALE_HEADS)), None)
         prob = actor.module[-1]
         self.distribution_class, self.distribution_kwargs = prob.distribution_class, prob.distribution_kwargs
+        #: whether samples may leave the action box (``distribution="normal"``), so the env needs them clipped
+        self.unbounded = self.distribution_class in UNBOUNDED_DISTRIBUTIONS
 
     def __call__(self, *inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         out = self.trunk(*inputs)
@@ -106,6 +93,12 @@ class UPNSampler:
             dist = self.distribution_class(loc=loc, scale=scale, **self.distribution_kwargs)
         action = dist.rsample() if dist.has_rsample else dist.sample()
         return action, dist.log_prob(action)
+
+
+def action_box(action_spec: TensorSpec) -> tuple[torch.Tensor, torch.Tensor] | None:
+    """``(low, high)`` of a continuous action spec, None for a discrete one."""
+    space = getattr(action_spec, "space", None)
+    return (space.low, space.high) if hasattr(space, "low") else None
 
 
 def _feature_dim(env_spec, keys: Sequence[str]) -> int:
@@ -121,6 +114,9 @@ def make_upn(
     in_keys: Sequence[str] = IN_KEYS,
     normalize_observations: bool = False,
     init_scale: float = 1.0,
+    independent_scale: bool = False,
+    distribution: str = "tanh_normal",
+    orthogonal_init: bool = False,
 ) -> tuple[ProbabilisticActor, TensorDictModule]:
     """Build the UPN actor and critic for an env's specs.
 
@@ -141,6 +137,14 @@ def make_upn(
             for continuous actions: ``NormalParamExtractor``'s biased softplus maps
             an output of 0, which the small initial output layer gives, to it; the
             scale never falls below ``SCALE_FLOOR`` (0.01, the softplus's minimum).
+        independent_scale: for continuous actions, learn the scale as one parameter per action
+            dimension that does not depend on the input (tensordict's ``AddStateIndependentNormalScale``,
+            as Stable-Baselines3's and TorchRL's MuJoCo PPO do), instead of as a second output of the
+            network; it starts at ``init_scale`` and stays at or above ``SCALE_FLOOR``.
+        distribution: for continuous actions, ``"tanh_normal"`` (a TanhNormal squashed into the
+            action box) or ``"normal"`` (a Gaussian whose samples may leave the box: the collector
+            clips what the env gets, as Stable-Baselines3 does, and PPO learns from the sample).
+        orthogonal_init: initialise the hidden layers orthogonally (see :func:`init_layers`).
 
     Returns:
         ``(actor, critic)``: a ``ProbabilisticActor`` writing ``"action"`` and
@@ -170,7 +174,7 @@ def make_upn(
     if isinstance(action_spec, (CategoricalSpec, OneHot)):
         n_actions = action_spec.space.n
         actor = ProbabilisticActor(
-            _TensorWriter(trunk(n_actions), in_keys=in_keys, out_keys=["logits"]),
+            TensorDictModule(trunk(n_actions), in_keys=in_keys, out_keys=["logits"]),
             in_keys=["logits"],
             spec=action_spec,
             distribution_class=Categorical,
@@ -178,28 +182,47 @@ def make_upn(
         )
     else:
         action_dim = action_spec.shape[-1]
+        if independent_scale:
+            outputs = action_dim
+            head = AddStateIndependentNormalScale(
+                action_dim, scale_mapping="exp", scale_lb=SCALE_FLOOR, init_value=math.log(init_scale)
+            )
+        else:
+            outputs = 2 * action_dim
+            head = NormalParamExtractor(scale_mapping=f"biased_softplus_{float(init_scale)}")
         params = TensorDictSequential(
-            _TensorWriter(trunk(2 * action_dim), in_keys=in_keys, out_keys=["params"]),
-            _TensorWriter(NormalParamExtractor(scale_mapping=f"biased_softplus_{float(init_scale)}"),
-                          in_keys=["params"], out_keys=["loc", "scale"]),
+            TensorDictModule(trunk(outputs), in_keys=in_keys, out_keys=["params"]),
+            TensorDictModule(head, in_keys=["params"], out_keys=["loc", "scale"]),
         )
+        if distribution not in DISTRIBUTIONS:
+            raise ValueError(f"distribution={distribution!r} is invalid: choose from {', '.join(DISTRIBUTIONS)}")
+        if distribution == "tanh_normal":
+            dist_class, dist_kwargs = TanhNormal, {"low": action_spec.space.low, "high": action_spec.space.high}
+        else:
+            dist_class, dist_kwargs = IndependentNormal, {"tanh_loc": False}
         actor = ProbabilisticActor(
             params,
             in_keys=["loc", "scale"],
             spec=action_spec,
-            distribution_class=TanhNormal,
-            distribution_kwargs={"low": action_spec.space.low, "high": action_spec.space.high},
+            distribution_class=dist_class,
+            distribution_kwargs=dist_kwargs,
             return_log_prob=True,
         )
-    critic = _TensorWriter(trunk(1), in_keys=in_keys, out_keys=["state_value"])
-    _init_output_layers(actor, critic)
+    critic = TensorDictModule(trunk(1), in_keys=in_keys, out_keys=["state_value"])
+    init_layers(actor, critic, orthogonal_hidden=orthogonal_init)
     return actor, critic
 
 
-def _init_output_layers(actor: nn.Module, critic: nn.Module) -> None:
-    """Small initial policy outputs (near-uniform / unit-scale actions), as in
-    common PPO practice; hidden layers keep torch's default init."""
+def init_layers(actor: nn.Module, critic: nn.Module, orthogonal_hidden: bool = False) -> None:
+    """Small initial policy outputs (near-uniform / unit-scale actions), as in common PPO practice: each
+    network's last layer orthogonal with gain 0.01 (actor) or 1 (critic), zero bias. Hidden layers keep
+    torch's default init, or with ``orthogonal_hidden`` get orthogonal weights of gain sqrt(2) and zero biases
+    (Stable-Baselines3's and CleanRL's init)."""
     for module, gain in ((actor, 0.01), (critic, 1.0)):
-        last = [m for m in module.modules() if isinstance(m, nn.Linear)][-1]
-        nn.init.orthogonal_(last.weight, gain=gain)
-        nn.init.zeros_(last.bias)
+        layers = [m for m in module.modules() if isinstance(m, nn.Linear)]
+        if orthogonal_hidden:
+            for layer in layers[:-1]:
+                nn.init.orthogonal_(layer.weight, gain=math.sqrt(2))
+                nn.init.zeros_(layer.bias)
+        nn.init.orthogonal_(layers[-1].weight, gain=gain)
+        nn.init.zeros_(layers[-1].bias)

@@ -6,6 +6,7 @@ statistics must follow the *policy*: one set for the shared UPN, one per
 design for per-design policies. So the statistics live here, as buffers of a
 module inside the UPN, saved and restored with its weights.
 """
+
 from __future__ import annotations
 
 import torch

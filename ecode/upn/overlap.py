@@ -21,6 +21,7 @@ which batch. Here each batch is asked for with the weights and the torch
 generator state it is to be collected with, so a run's numbers do not depend
 on the timing of the two processes.
 """
+
 from __future__ import annotations
 
 import os
@@ -78,8 +79,11 @@ class CollectorProcess:
         parent.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER_BYTES)
         root = str(Path(__file__).resolve().parents[2])  # so that the worker imports this ecode
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
-        self._process = subprocess.Popen([sys.executable, "-m", "ecode.upn._collector_worker", str(child.fileno())],
-                                         pass_fds=(child.fileno(),), env=env)
+        self._process = subprocess.Popen(
+            [sys.executable, "-m", "ecode.upn._collector_worker", str(child.fileno())],
+            pass_fds=(child.fileno(),),
+            env=env,
+        )
         child.close()
         self._conn = Connection(parent.detach())
         self._pending = False
@@ -98,8 +102,10 @@ class CollectorProcess:
         if not self._pending:
             raise RuntimeError("CollectorProcess: no request is pending")
         if self._owed:  # the worker would wait for them, and this process for the worker
-            raise RuntimeError(f"CollectorProcess: the pending batch still waits for {self._owed} refresh(es): "
-                               "send them with refresh(), or call settle()")
+            raise RuntimeError(
+                f"CollectorProcess: the pending batch still waits for {self._owed} refresh(es): "
+                "send them with refresh(), or call settle()"
+            )
         try:
             status, value = pickle.loads(self._conn.recv_bytes())
         except EOFError:
@@ -110,17 +116,39 @@ class CollectorProcess:
             raise value
         return value
 
-    def open(self, env_fn: Callable, env_kwargs: dict, actor: torch.nn.Module, *, rollout_length: int,
-             iterations: int, reward_scale: float = 1.0, first_cut: torch.Tensor | None = None) -> None:
+    def open(
+        self,
+        env_fn: Callable,
+        env_kwargs: dict,
+        actor: torch.nn.Module,
+        *,
+        rollout_length: int,
+        iterations: int,
+        reward_scale: float = 1.0,
+        first_cut: torch.Tensor | None = None,
+    ) -> None:
         """Builds a trial's env and collector in the worker (and closes the last one's)."""
         try:
-            self._send("open", (env_fn, env_kwargs, actor, {"rollout_length": rollout_length,
-                                                            "iterations": iterations, "reward_scale": reward_scale,
-                                                            "first_cut": first_cut}))
+            self._send(
+                "open",
+                (
+                    env_fn,
+                    env_kwargs,
+                    actor,
+                    {
+                        "rollout_length": rollout_length,
+                        "iterations": iterations,
+                        "reward_scale": reward_scale,
+                        "first_cut": first_cut,
+                    },
+                ),
+            )
         except (pickle.PicklingError, AttributeError, TypeError) as err:  # the env factory (ours pickle)
-            raise ValueError(f"ppo.overlap=true builds each trial's env in a collector process, so the env "
-                             f"factory must pickle (a functools.partial of a module-level function does): "
-                             f"{env_fn!r} does not ({err})") from None
+            raise ValueError(
+                f"ppo.overlap=true builds each trial's env in a collector process, so the env "
+                f"factory must pickle (a functools.partial of a module-level function does): "
+                f"{env_fn!r} does not ({err})"
+            ) from None
         self.result()
 
     def submit(self, weights: dict, rng: torch.Tensor, refresh_steps: Sequence[int] = ()) -> None:
@@ -171,8 +199,10 @@ def flat_parameters(module: torch.nn.Module) -> bytes:
     params = [p.detach().reshape(-1) for p in module.parameters()]
     dtypes = {p.dtype for p in params}
     if len(dtypes) != 1:
-        raise ValueError(f"ppo.overlap_refresh sends the actor's parameters as one buffer, so they must share "
-                         f"one dtype: they have {sorted(map(str, dtypes))}")
+        raise ValueError(
+            f"ppo.overlap_refresh sends the actor's parameters as one buffer, so they must share "
+            f"one dtype: they have {sorted(map(str, dtypes))}"
+        )
     return torch.cat(params).numpy().tobytes()
 
 

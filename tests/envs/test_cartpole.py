@@ -45,7 +45,7 @@ def test_shaped_reward():
     env = CartPoleEnv(2, design=[[0.5], [2.0]], reward_target=1.425, reward_width=1.0, seed=0)
     env.reset()
     out = step(env, [0, 1])
-    expected = [math.exp(-((l - 1.425) / 1.0) ** 2) for l in (0.5, 2.0)]
+    expected = [math.exp(-(((length - 1.425) / 1.0) ** 2)) for length in (0.5, 2.0)]
     torch.testing.assert_close(out["reward"][:, 0], torch.tensor(expected))
     assert out["reward"].shape == (2, 1) and out["reward"].dtype == torch.float32
     unshaped = CartPoleEnv(1, design=[2.0], shaped=False, seed=0)

@@ -76,9 +76,7 @@ def test_design_set_on_base_env_is_adopted():
 
 def test_in_compose_and_acrobot():
     space = AcrobotEnv.design_space
-    env = TransformedEnv(
-        AcrobotEnv(2, seed=0), Compose(StepCounter(), DesignConditioning(space, out_key="theta"))
-    )
+    env = TransformedEnv(AcrobotEnv(2, seed=0), Compose(StepCounter(), DesignConditioning(space, out_key="theta")))
     check_env_specs(env)
     env.transform[1].set_design([2.0, 0.1, 1.0, 1.0], env_ids=[0])
     torch.testing.assert_close(env.base_env.design[0], torch.tensor([2.0, 0.1, 1.0, 1.0]))

@@ -83,9 +83,7 @@ def test_parameter_errors():
 
 
 def test_from_dict():
-    space = DesignSpace.from_dict(
-        {"a": {"low": 0.1, "high": 3, "default": 0.5}, "b": {"low": 0, "high": 2}}, name="y"
-    )
+    space = DesignSpace.from_dict({"a": {"low": 0.1, "high": 3, "default": 0.5}, "b": {"low": 0, "high": 2}}, name="y")
     assert space.names == ("a", "b") and space.default == (0.5, 1.0) and space.name == "y"
     assert DesignSpace.from_dict(space.to_dict(), name="y") == space
     with pytest.raises(ValueError, match="unknown keys"):

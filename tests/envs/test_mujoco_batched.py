@@ -19,7 +19,7 @@ def step(env, action):
 
 def pair(name, **kwargs):
     """The same env with both backends."""
-    return make_env(name, **kwargs), make_env(name, backend="batched", **kwargs)
+    return make_env(name, backend="gymnasium", **kwargs), make_env(name, backend="batched", **kwargs)
 
 
 def copy_state(ref, env):
@@ -37,7 +37,9 @@ def assert_same_steps(ref, env, steps, seed=0):
         action = rng.uniform(low, high).astype(np.float32)
         a, b = step(ref, action), step(env, action)
         msg = f"step {t}"
-        np.testing.assert_allclose(b["observation"].numpy(), a["observation"].numpy(), atol=1e-5, rtol=1e-6, err_msg=msg)
+        np.testing.assert_allclose(
+            b["observation"].numpy(), a["observation"].numpy(), atol=1e-5, rtol=1e-6, err_msg=msg
+        )
         np.testing.assert_allclose(b["reward"].numpy(), a["reward"].numpy(), atol=1e-5, rtol=1e-6, err_msg=msg)
         for key in ("terminated", "truncated", "done"):
             assert torch.equal(a[key], b[key]), f"{key} at {msg}"
@@ -66,8 +68,9 @@ def test_matches_gymnasium_backend(name):
 def test_thread_pool_matches_gymnasium_backend(name):
     space = get_design_space(name)
     designs = space.sample(5, generator=torch.Generator().manual_seed(2))
-    ref, env = make_env(name, design=designs, num_envs=5, seed=4), make_env(
-        name, design=designs, num_envs=5, seed=4, backend="batched", nthread=2
+    ref, env = (
+        make_env(name, backend="gymnasium", design=designs, num_envs=5, seed=4),
+        make_env(name, design=designs, num_envs=5, seed=4, backend="batched", nthread=2),
     )
     assert env.base_env.nthread == 2
     a, b = ref.reset(), env.reset()
@@ -100,8 +103,15 @@ def test_threads_share_out_each_sub_env_once():
     [
         ("hopper", {"exclude_current_positions_from_observation": False, "ctrl_cost_weight": 0.1, "frame_skip": 2}),
         ("ant", {"include_cfrc_ext_in_observation": False, "contact_cost_weight": 1e-2, "main_body": "torso"}),
-        ("humanoid", {"include_cinert_in_observation": False, "include_qfrc_actuator_in_observation": False,
-                      "terminate_when_unhealthy": False, "healthy_z_range": (0.9, 2.5)}),
+        (
+            "humanoid",
+            {
+                "include_cinert_in_observation": False,
+                "include_qfrc_actuator_in_observation": False,
+                "terminate_when_unhealthy": False,
+                "healthy_z_range": (0.9, 2.5),
+            },
+        ),
     ],
 )
 def test_gymnasium_kwargs(name, kwargs):
@@ -193,7 +203,9 @@ def test_explosion_hook_and_nan_raise_design_failure():
     env.reset()
     env.mj_data(2).qvel[:] = np.nan
     with pytest.warns(RuntimeWarning, match="MuJoCo"):
-        with pytest.raises(DesignFailure, match=r"walker2d: design \{torso_length=0.8, .*\} failed: sub-env 2 at step 1") as info:
+        with pytest.raises(
+            DesignFailure, match=r"walker2d: design \{torso_length=0.8, .*\} failed: sub-env 2 at step 1"
+        ) as info:
             step(env, torch.zeros(3, 6))
     assert info.value.sub_env == 2
     env = BatchedMujocoEnv("hopper", seed=0)

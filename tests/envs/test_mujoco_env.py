@@ -54,7 +54,7 @@ def step(env, action):
 @pytest.mark.parametrize("name", ROBOTS)
 def test_default_design_matches_gymnasium(name, tmp_path):
     ref = reference_env(name, tmp_path)
-    env = make_env(name, seed=3)
+    env = make_env(name, backend="gymnasium", seed=3)
     ref.reset(seed=3)
     env.reset()
     ours, theirs = env.base_env.gym_env(0), ref.unwrapped
@@ -79,7 +79,7 @@ def test_default_design_matches_gymnasium(name, tmp_path):
 
 @pytest.mark.parametrize("name", ROBOTS)
 def test_make_env_specs(name):
-    env = make_env(name, num_envs=2, seed=0)
+    env = make_env(name, backend="gymnasium", num_envs=2, seed=0)
     assert isinstance(env, TransformedEnv) and isinstance(env.base_env, MujocoDesignEnv)
     assert isinstance(env.transform, DesignConditioning)
     assert env.batch_size == (2,)
@@ -101,7 +101,7 @@ def test_one_design_per_sub_env():
     space = get_design_space("walker2d")
     designs = space.sample(2, generator=torch.Generator().manual_seed(0))
     theta = designs.repeat_interleave(2, dim=0)  # the trainer's layout: a group of sub-envs per design
-    env = make_env("walker2d", design=theta, num_envs=4, seed=0)
+    env = make_env("walker2d", backend="gymnasium", design=theta, num_envs=4, seed=0)
     base = env.base_env
     torch.testing.assert_close(base.design, theta)
     assert base.morphed(0) is base.morphed(1) and base.morphed(2) is base.morphed(3)
@@ -115,7 +115,7 @@ def test_one_design_per_sub_env():
 
 
 def test_partial_reset_and_truncation():
-    env = make_env("hopper", num_envs=3, seed=0, max_episode_steps=4)
+    env = make_env("hopper", backend="gymnasium", num_envs=3, seed=0, max_episode_steps=4)
     env.reset()
     zeros = torch.zeros(3, 3)
     for _ in range(2):
@@ -134,7 +134,7 @@ def test_partial_reset_and_truncation():
 
 def test_truncation_at_1000_steps():
     # gymnasium kwargs pass through: never terminate, so the time limit ends the episode
-    env = make_env("hopper", seed=0, terminate_when_unhealthy=False)
+    env = make_env("hopper", backend="gymnasium", seed=0, terminate_when_unhealthy=False)
     td = env.rollout(1000, break_when_any_done=False)
     truncated = td["next", "truncated"][0, :, 0]
     assert not truncated[:-1].any() and truncated[-1]
@@ -143,11 +143,15 @@ def test_truncation_at_1000_steps():
 
 @pytest.mark.parametrize("backend", ["gymnasium", "batched"])
 def test_collector_resets_done_sub_envs(backend):
-    env = make_env("hopper", design=[[1.0, 1.0], [0.25, 4.0]], num_envs=2, seed=0, max_episode_steps=30,
-                   backend=backend)
+    env = make_env(
+        "hopper", design=[[1.0, 1.0], [0.25, 4.0]], num_envs=2, seed=0, max_episode_steps=30, backend=backend
+    )
     assert env.base_env.max_episode_steps == 30
     collector = Collector(
-        env, RandomPolicy(env.full_action_spec), frames_per_batch=100, total_frames=200,
+        env,
+        RandomPolicy(env.full_action_spec),
+        frames_per_batch=100,
+        total_frames=200,
         auto_register_policy_transforms=False,
     )
     for data in collector:
@@ -158,9 +162,9 @@ def test_collector_resets_done_sub_envs(backend):
 
 
 def test_seeding():
-    a = make_env("ant", num_envs=2, seed=5).reset()["observation"]
-    b = make_env("ant", num_envs=2, seed=5).reset()["observation"]
-    c = make_env("ant", num_envs=2, seed=6).reset()["observation"]
+    a = make_env("ant", backend="gymnasium", num_envs=2, seed=5).reset()["observation"]
+    b = make_env("ant", backend="gymnasium", num_envs=2, seed=5).reset()["observation"]
+    c = make_env("ant", backend="gymnasium", num_envs=2, seed=6).reset()["observation"]
     torch.testing.assert_close(a, b)
     assert not torch.equal(a[0], a[1]) and not torch.equal(a, c)
     # sub-env 1 of seed 5 is seeded like sub-env 0 of seed 6
@@ -169,14 +173,14 @@ def test_seeding():
 
 def test_short_legs_are_healthy_at_step_zero():
     design = [0.5] * 6  # thighs, shins and feet at half length: stands below gymnasium's 1.0 limit
-    env = make_env("humanoid", design=design, seed=0)
+    env = make_env("humanoid", backend="gymnasium", design=design, seed=0)
     assert env.base_env.morphed(0).standing_height < 1.0
     env.reset()
     assert not step(env, torch.zeros(1, 17))["terminated"].any()
 
 
 def test_set_design_rebuilds_changed_sub_envs():
-    env = make_env("hopper", num_envs=2, seed=0)
+    env = make_env("hopper", backend="gymnasium", num_envs=2, seed=0)
     env.reset()
     step(env, torch.zeros(2, 3))
     base = env.base_env
@@ -193,7 +197,7 @@ def test_set_design_rebuilds_changed_sub_envs():
 
 
 def test_explosion_hook_raises_design_failure():
-    env = make_env("hopper", num_envs=2, seed=0, explode_at_step=3)
+    env = make_env("hopper", backend="gymnasium", num_envs=2, seed=0, explode_at_step=3)
     with pytest.warns(RuntimeWarning, match="MuJoCo: Nan, Inf or huge value in QVEL"):
         with pytest.raises(DesignFailure) as info:
             env.rollout(5, break_when_any_done=False)
@@ -213,7 +217,9 @@ def test_nan_state_raises_design_failure_naming_the_sub_env():
     env.reset()
     env.gym_env(2).data.qvel[:] = np.nan
     with pytest.warns(RuntimeWarning, match="MuJoCo"):
-        with pytest.raises(DesignFailure, match=r"walker2d: design \{torso_length=0.8, .*\} failed: sub-env 2 at step 1") as info:
+        with pytest.raises(
+            DesignFailure, match=r"walker2d: design \{torso_length=0.8, .*\} failed: sub-env 2 at step 1"
+        ) as info:
             step(env, torch.zeros(3, 6))
     assert info.value.sub_env == 2 and info.value.design["foot_left_length"] == pytest.approx(0.8)
     # a non-finite observation at reset (no MuJoCo warning) is caught too
@@ -237,15 +243,23 @@ def test_compile_failure_from_make_env_and_custom_robot():
         "root_body": "torso",
         "height_scaled": {"healthy_z_range": [0.7, float("inf")]},
         "parameters": [
-            {"name": "foot_radius", "kind": "radius_scale", "low": 1e-9, "high": 2.0, "default": 1.0,
-             "geoms": ["foot_geom"]},
+            {
+                "name": "foot_radius",
+                "kind": "radius_scale",
+                "low": 1e-9,
+                "high": 2.0,
+                "default": 1.0,
+                "geoms": ["foot_geom"],
+            },
         ],
     }
     try:
         register_robot(RobotSpec.from_dict(spec))
-        assert make_env("thin_hopper", design=[2.0], num_envs=2, seed=0).rollout(2).shape == (2, 2)
-        with pytest.raises(DesignFailure, match=r"thin_hopper: design \{foot_radius=1e-09\} failed: the model does not compile"):
-            make_env("thin_hopper", design=[1e-9])
+        assert make_env("thin_hopper", backend="gymnasium", design=[2.0], num_envs=2, seed=0).rollout(2).shape == (2, 2)
+        with pytest.raises(
+            DesignFailure, match=r"thin_hopper: design \{foot_radius=1e-09\} failed: the model does not compile"
+        ):
+            make_env("thin_hopper", backend="gymnasium", design=[1e-9])
         with pytest.raises(ValueError, match="already registered"):
             register_robot(RobotSpec.from_dict(spec))
     finally:
@@ -255,14 +269,14 @@ def test_compile_failure_from_make_env_and_custom_robot():
 
 def test_bad_designs_and_kwargs():
     with pytest.raises(ValueError, match="expects 2"):
-        make_env("hopper", design=[1.0, 1.0, 1.0])
+        make_env("hopper", backend="gymnasium", design=[1.0, 1.0, 1.0])
     with pytest.raises(ValueError, match=r"'leg_length' = 0.1 is outside \[0.25, 4.0\]"):
-        make_env("hopper", design=[[1.0, 1.0], [0.1, 1.0]], num_envs=2)
+        make_env("hopper", backend="gymnasium", design=[[1.0, 1.0], [0.1, 1.0]], num_envs=2)
     with pytest.raises(ValueError, match="design shape"):
-        make_env("hopper", design=[[1.0, 1.0]] * 3, num_envs=2)
+        make_env("hopper", backend="gymnasium", design=[[1.0, 1.0]] * 3, num_envs=2)
     with pytest.raises(ValueError, match="xml_file is set by the design"):
-        make_env("hopper", xml_file="hopper.xml")
+        make_env("hopper", backend="gymnasium", xml_file="hopper.xml")
     with pytest.raises(ValueError, match="explode_at_step=0 is invalid"):
-        make_env("hopper", explode_at_step=0)
+        make_env("hopper", backend="gymnasium", explode_at_step=0)
     with pytest.raises(TypeError):
-        make_env("hopper", no_such_kwarg=1)
+        make_env("hopper", backend="gymnasium", no_such_kwarg=1)

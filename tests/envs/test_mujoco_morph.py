@@ -47,7 +47,8 @@ def capsule_ends(model, g):
 def attachment(model, child):
     """Where a compiled child body hangs from its parent (parent frame): its pivot, else its origin."""
     pivots = [
-        j for j in range(model.body_jntadr[child], model.body_jntadr[child] + model.body_jntnum[child])
+        j
+        for j in range(model.body_jntadr[child], model.body_jntadr[child] + model.body_jntnum[child])
         if model.jnt_type[j] in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_BALL)
     ]
     if not pivots:
@@ -78,10 +79,9 @@ def floor_distances(model, init_qpos, root):
     mujoco.mj_kinematics(model, data)
     floor = model.geom("floor").id
     fromto = np.zeros(6)
-    return np.array([
-        mujoco.mj_geomDistance(model, data, floor, int(g), 10.0, fromto)
-        for g in robot_geom_ids(model, root)
-    ])
+    return np.array(
+        [mujoco.mj_geomDistance(model, data, floor, int(g), 10.0, fromto) for g in robot_geom_ids(model, root)]
+    )
 
 
 @pytest.mark.parametrize("name", ROBOTS)
@@ -202,6 +202,7 @@ def test_max_humanoid_lower_arm_moves_the_hand():
     design[robot.design_space.names.index("right_lower_arm_radius")] = 0.5
     model, base = morph_design(robot, design).model, morph_design(robot).model
     hand, larm = model.geom("right_hand").id, model.geom("right_larm").id
+
     def distal(m):
         ends = capsule_ends(m, larm)
         return min(ends, key=lambda e: np.linalg.norm(m.geom_pos[hand] - e))
@@ -234,13 +235,21 @@ def test_compile_failure_raises_design_failure():
         "root_body": "torso",
         "parameters": [
             # a foot this thin has no inertia: MuJoCo refuses to compile it
-            {"name": "foot_radius", "kind": "radius_scale", "low": 1e-9, "high": 1.0, "default": 1.0,
-             "geoms": ["foot_geom"]},
+            {
+                "name": "foot_radius",
+                "kind": "radius_scale",
+                "low": 1e-9,
+                "high": 1.0,
+                "default": 1.0,
+                "geoms": ["foot_geom"],
+            },
         ],
     }
     robot = RobotSpec.from_dict(spec)
     assert morph_design(robot).model.nu == 3
-    with pytest.raises(DesignFailure, match=r"thin_hopper: design \{foot_radius=1e-09\} failed: the model does not compile"):
+    with pytest.raises(
+        DesignFailure, match=r"thin_hopper: design \{foot_radius=1e-09\} failed: the model does not compile"
+    ):
         morph_design(robot, [1e-9])
 
 

@@ -9,8 +9,8 @@ import yaml
 
 from ecode.envs import get_design_space, make_env, register_robot
 from ecode.envs.mujoco import BUNDLED_ROBOTS, MorphParameter, RobotSpec, load_robot, morph_design
-from ecode.envs.mujoco.robot import ROBOTS_DIR
 from ecode.envs.mujoco import robot as robot_module
+from ecode.envs.mujoco.robot import ROBOTS_DIR
 from ecode.envs.registry import ENVS
 
 SPACES = {  # name: (dim, low, high, default)
@@ -45,10 +45,22 @@ def test_new_robot_from_a_copied_yaml(tmp_path):
     shutil.copy(load_robot("hopper").base_xml, tmp_path / "my_hopper.xml")
     spec.update(name="my_hopper", base_xml="./my_hopper.xml")
     spec["parameters"] = [
-        {"name": "thigh_length", "kind": "length_scale", "low": 0.5, "high": 2.0, "default": 1.0,
-         "geoms": ["thigh_geom"]},
-        {"name": "limb_radius", "kind": "radius_scale", "low": 0.5, "high": 2.0, "default": 1.0,
-         "geoms": ["thigh_geom", "leg_geom"]},
+        {
+            "name": "thigh_length",
+            "kind": "length_scale",
+            "low": 0.5,
+            "high": 2.0,
+            "default": 1.0,
+            "geoms": ["thigh_geom"],
+        },
+        {
+            "name": "limb_radius",
+            "kind": "radius_scale",
+            "low": 0.5,
+            "high": 2.0,
+            "default": 1.0,
+            "geoms": ["thigh_geom", "leg_geom"],
+        },
     ]
     path = tmp_path / "my_hopper.yaml"
     path.write_text(yaml.safe_dump(spec))
@@ -71,46 +83,116 @@ def test_length_kind_uses_its_reference():
 
 def base_spec(**changes):
     spec = {
-        "name": "bot", "env_id": "Hopper-v5", "base_xml": "hopper.xml", "root_body": "torso",
-        "parameters": [{"name": "leg", "kind": "length_scale", "low": 0.5, "high": 2.0, "default": 1.0,
-                        "geoms": ["leg_geom"]}],
+        "name": "bot",
+        "env_id": "Hopper-v5",
+        "base_xml": "hopper.xml",
+        "root_body": "torso",
+        "parameters": [
+            {"name": "leg", "kind": "length_scale", "low": 0.5, "high": 2.0, "default": 1.0, "geoms": ["leg_geom"]}
+        ],
     }
     spec.update(changes)
     return spec
 
 
-@pytest.mark.parametrize("changes, message", [
-    ({"colour": "red"}, r"robot 'bot': unknown keys \['colour'\]"),
-    ({"parameters": [{"name": "leg", "kind": "length_scale", "low": 0.5, "high": 2.0, "default": 1.0}]},
-     r"parameter 'leg' is missing keys \['geoms'\]"),
-    ({"parameters": [{"name": "leg", "kind": "width", "low": 0.5, "high": 2.0, "default": 1.0, "geoms": ["leg_geom"]}]},
-     "kind 'width' is invalid: choose from length_scale, length, radius_scale"),
-    ({"parameters": [{"name": "leg", "kind": "radius_scale", "low": 0.5, "high": 2.0, "default": 1.0,
-                      "geoms": ["leg_geom"], "reference": 1.0}]},
-     "reference is only allowed for kind 'length'"),
-    ({"parameters": [{"name": "leg", "kind": "length_scale", "low": 0.0, "high": 2.0, "default": 1.0,
-                      "geoms": ["leg_geom"]}]},
-     "scale factors must be > 0"),
-    ({"parameters": [{"name": "leg", "kind": "length_scale", "low": 2.0, "high": 0.5, "default": 1.0,
-                      "geoms": ["leg_geom"]}]},
-     "low 2.0 must be smaller than high 0.5"),
-    ({"base_xml": "no_such_robot.xml"}, "base_xml .* is not a file"),
-    ({"max_episode_steps": 0}, "max_episode_steps=0 is invalid"),
-    ({"env_kwargs": {"healthy_z_range": [0.1, 1.0]}, "height_scaled": {"healthy_z_range": [0.7, 2.0]}},
-     "env_kwargs may not set 'healthy_z_range'"),
-])
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"colour": "red"}, r"robot 'bot': unknown keys \['colour'\]"),
+        (
+            {"parameters": [{"name": "leg", "kind": "length_scale", "low": 0.5, "high": 2.0, "default": 1.0}]},
+            r"parameter 'leg' is missing keys \['geoms'\]",
+        ),
+        (
+            {
+                "parameters": [
+                    {"name": "leg", "kind": "width", "low": 0.5, "high": 2.0, "default": 1.0, "geoms": ["leg_geom"]}
+                ]
+            },
+            "kind 'width' is invalid: choose from length_scale, length, radius_scale",
+        ),
+        (
+            {
+                "parameters": [
+                    {
+                        "name": "leg",
+                        "kind": "radius_scale",
+                        "low": 0.5,
+                        "high": 2.0,
+                        "default": 1.0,
+                        "geoms": ["leg_geom"],
+                        "reference": 1.0,
+                    }
+                ]
+            },
+            "reference is only allowed for kind 'length'",
+        ),
+        (
+            {
+                "parameters": [
+                    {
+                        "name": "leg",
+                        "kind": "length_scale",
+                        "low": 0.0,
+                        "high": 2.0,
+                        "default": 1.0,
+                        "geoms": ["leg_geom"],
+                    }
+                ]
+            },
+            "scale factors must be > 0",
+        ),
+        (
+            {
+                "parameters": [
+                    {
+                        "name": "leg",
+                        "kind": "length_scale",
+                        "low": 2.0,
+                        "high": 0.5,
+                        "default": 1.0,
+                        "geoms": ["leg_geom"],
+                    }
+                ]
+            },
+            "low 2.0 must be smaller than high 0.5",
+        ),
+        ({"base_xml": "no_such_robot.xml"}, "base_xml .* is not a file"),
+        ({"max_episode_steps": 0}, "max_episode_steps=0 is invalid"),
+        (
+            {"env_kwargs": {"healthy_z_range": [0.1, 1.0]}, "height_scaled": {"healthy_z_range": [0.7, 2.0]}},
+            "env_kwargs may not set 'healthy_z_range'",
+        ),
+    ],
+)
 def test_bad_robot_definitions(changes, message):
     with pytest.raises(ValueError, match=message):
         RobotSpec.from_dict(base_spec(**changes))
 
 
-@pytest.mark.parametrize("changes, message", [
-    ({"root_body": "head"}, "root_body 'head' is not a body"),
-    ({"parameters": [{"name": "leg", "kind": "length_scale", "low": 0.5, "high": 2.0, "default": 1.0,
-                      "geoms": ["tail_geom"]}]}, "geom 'tail_geom' of parameter 'leg' is not a geom"),
-    ({"init_qpos": {"tail_joint": 1.0}}, "init_qpos joint 'tail_joint' is not a hinge or slide joint"),
-    ({"remove": ["tail_geom"]}, "remove geom 'tail_geom' is not a geom"),
-])
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"root_body": "head"}, "root_body 'head' is not a body"),
+        (
+            {
+                "parameters": [
+                    {
+                        "name": "leg",
+                        "kind": "length_scale",
+                        "low": 0.5,
+                        "high": 2.0,
+                        "default": 1.0,
+                        "geoms": ["tail_geom"],
+                    }
+                ]
+            },
+            "geom 'tail_geom' of parameter 'leg' is not a geom",
+        ),
+        ({"init_qpos": {"tail_joint": 1.0}}, "init_qpos joint 'tail_joint' is not a hinge or slide joint"),
+        ({"remove": ["tail_geom"]}, "remove geom 'tail_geom' is not a geom"),
+    ],
+)
 def test_robot_names_are_checked_against_the_xml(changes, message):
     robot = RobotSpec.from_dict(base_spec(**changes))
     with pytest.raises(ValueError, match=message):

@@ -73,9 +73,7 @@ def test_schedules_spend_the_budget(kind, max_resource, eta, total_steps, min_tr
     assert sum(t.resource for t in trials) == scheduler.total_resource
     assert min(t.resource for t in trials) == scheduler.min_resource
     try:
-        spu = steps_per_unit(
-            total_steps, scheduler.total_resource, scheduler.min_resource, min_trial_steps
-        )
+        spu = steps_per_unit(total_steps, scheduler.total_resource, scheduler.min_resource, min_trial_steps)
     except ValueError:
         minimum = -(-min_trial_steps // scheduler.min_resource) * scheduler.total_resource
         assert total_steps < minimum

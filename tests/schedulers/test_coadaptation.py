@@ -1,4 +1,5 @@
 """Coadaptation: designs chosen by a value estimate (particle swarm), alternating with random ones."""
+
 import json
 
 import numpy as np
@@ -72,13 +73,16 @@ def test_state_round_trips_through_json():
         make(particles=8).load_state_dict(make().state_dict())
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [
-    ({"resource": 0}, "resource=0 is invalid"),
-    ({"n_trials": 0}, "n_trials=0 is invalid"),
-    ({"initial_random": 0}, "initial_random=0 is invalid"),
-    ({"particles": 1}, "particles=1 is invalid"),
-    ({"iterations": 0}, "iterations=0 is invalid"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"resource": 0}, "resource=0 is invalid"),
+        ({"n_trials": 0}, "n_trials=0 is invalid"),
+        ({"initial_random": 0}, "initial_random=0 is invalid"),
+        ({"particles": 1}, "particles=1 is invalid"),
+        ({"iterations": 0}, "iterations=0 is invalid"),
+    ],
+)
 def test_bad_settings_are_refused_in_one_line(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Coadaptation(SPACE, **kwargs)

@@ -1,4 +1,5 @@
 """nLimb and Transform2Act-style: design distributions learned from scores."""
+
 import json
 import math
 
@@ -87,7 +88,7 @@ def test_nlimb_prunes_to_one_component():
     search = NLimb(SPACE, components=8, designs_per_round=8, rounds=16, seed=0)
     assert search.prune_every == 4  # 16 // (log2(8) + 1)
     live = []
-    while (rung := search.ask_rung()):
+    while rung := search.ask_rung():
         live.append(int(search._alive.sum()))
         for t in rung:
             search.tell(t, score_of(t))
@@ -116,14 +117,17 @@ def test_transform2act_steps_raise_ppo_clipped_surrogate():
         assert surrogate(search._mean, search._log_std) > surrogate(old_mean, old_log_std) + 0.05
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [
-    ({"designs_per_round": 1}, "designs_per_round=1 is invalid"),
-    ({"resource": 0}, "resource=0 is invalid"),
-    ({"rounds": 0}, "rounds=0 is invalid"),
-    ({"lr": -1.0}, "lr=-1.0 is invalid"),
-    ({"init_std": 0.0}, "init_std=0.0 is invalid"),
-    ({"min_std": float("nan")}, "min_std=nan is invalid"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"designs_per_round": 1}, "designs_per_round=1 is invalid"),
+        ({"resource": 0}, "resource=0 is invalid"),
+        ({"rounds": 0}, "rounds=0 is invalid"),
+        ({"lr": -1.0}, "lr=-1.0 is invalid"),
+        ({"init_std": 0.0}, "init_std=0.0 is invalid"),
+        ({"min_std": float("nan")}, "min_std=nan is invalid"),
+    ],
+)
 @pytest.mark.parametrize("kind", KINDS)
 def test_bad_settings_are_refused_in_one_line(kind, kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -5,9 +5,9 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
-from types import SimpleNamespace
 
 import ecode.schedulers as schedulers
 from ecode.schedulers import (
@@ -75,9 +75,7 @@ def test_paper_table_rounding():
     hb = HyperBand(SPACE, max_resource=27, eta=3, rounding="paper_table")
     trials = run(hb)
     table = hyperband_brackets(27, 3, "paper_table")
-    assert rung_summary(trials) == [
-        (f, i, n, r) for f in [3, 2, 1, 0] for i, (n, r) in enumerate(table[f])
-    ]
+    assert rung_summary(trials) == [(f, i, n, r) for f in [3, 2, 1, 0] for i, (n, r) in enumerate(table[f])]
     assert hb.total_resource == total_resource(table) == 270
 
 
@@ -342,9 +340,7 @@ def test_import_does_not_import_torch():
         "assert not bad, bad\n"
     )
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    proc = subprocess.run(
-        [sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True
-    )
+    proc = subprocess.run([sys.executable, "-c", code], cwd=REPO, env=env, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
 
 
@@ -365,9 +361,19 @@ def test_package_imports_only_stdlib_numpy_and_itself():
 
 def test_exports():
     assert set(schedulers.__all__) == {
-        "Trial", "Scheduler", "RandomSearch", "HyperBand", "ECoDe",
-        "hyperband_brackets", "total_resource", "steps_per_unit",
-        "NLimb", "Transform2ActDesign", "DesignDistributionSearch", "Coadaptation", "particle_swarm",
+        "Trial",
+        "Scheduler",
+        "RandomSearch",
+        "HyperBand",
+        "ECoDe",
+        "hyperband_brackets",
+        "total_resource",
+        "steps_per_unit",
+        "NLimb",
+        "Transform2ActDesign",
+        "DesignDistributionSearch",
+        "Coadaptation",
+        "particle_swarm",
     }
 
 

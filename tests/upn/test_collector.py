@@ -1,4 +1,5 @@
 """The fast collector gives the Collector path's batches, bit for bit."""
+
 import pytest
 import torch
 from torchrl.collectors import Collector
@@ -9,9 +10,19 @@ from ecode.upn import make_upn
 from ecode.upn.collector import FastCollector, check_fast_collectable
 from ecode.upn.networks import UPNSampler
 
-KEYS = ["observation", "design", "action", "action_log_prob",
-        ("next", "observation"), ("next", "design"), ("next", "reward"), ("next", "done"),
-        ("next", "terminated"), ("next", "truncated"), ("next", "episode_reward")]
+KEYS = [
+    "observation",
+    "design",
+    "action",
+    "action_log_prob",
+    ("next", "observation"),
+    ("next", "design"),
+    ("next", "reward"),
+    ("next", "done"),
+    ("next", "terminated"),
+    ("next", "truncated"),
+    ("next", "episode_reward"),
+]
 
 
 def _batches(name, fast, reward_scale, num_envs=4, rollout_length=40, iterations=3, **env_kwargs):
@@ -20,20 +31,34 @@ def _batches(name, fast, reward_scale, num_envs=4, rollout_length=40, iterations
     actor, _ = make_upn(env.observation_spec, env.action_spec, normalize_observations=True)
     torch.manual_seed(1)
     if fast:
-        collector = FastCollector(env, actor, rollout_length=rollout_length, iterations=iterations,
-                                  reward_scale=reward_scale)
+        collector = FastCollector(
+            env, actor, rollout_length=rollout_length, iterations=iterations, reward_scale=reward_scale
+        )
     else:
         env.append_transform(RewardSum())
         env.append_transform(RewardScaling(loc=0.0, scale=reward_scale))
         frames = num_envs * rollout_length
-        collector = Collector(env, actor, frames_per_batch=frames, total_frames=iterations * frames,
-                              auto_register_policy_transforms=False, trust_policy=True, track_traj_ids=False)
+        collector = Collector(
+            env,
+            actor,
+            frames_per_batch=frames,
+            total_frames=iterations * frames,
+            auto_register_policy_transforms=False,
+            trust_policy=True,
+            track_traj_ids=False,
+        )
     return [batch.select(*KEYS).clone() for batch in collector]
 
 
-@pytest.mark.parametrize("name,kwargs", [
-    ("cartpole", {}), ("acrobot", {}), ("hopper", {"backend": "batched"}), ("hopper", {"backend": "gymnasium"}),
-])
+@pytest.mark.parametrize(
+    "name,kwargs",
+    [
+        ("cartpole", {}),
+        ("acrobot", {}),
+        ("hopper", {"backend": "batched"}),
+        ("hopper", {"backend": "gymnasium"}),
+    ],
+)
 def test_fast_batches_equal_collector_batches(name, kwargs):
     fast = _batches(name, True, 0.1, **kwargs)
     reference = _batches(name, False, 0.1, **kwargs)
@@ -93,8 +118,10 @@ def test_first_cut_truncates_only_the_first_episode_of_the_sub_envs_it_names():
         assert all(terminated[env, t] or t - first_end == 25 for t in later.tolist()[:1])
     # no cut (0) or no first_cut at all: the same batches
     plain = _cut_batches(None)
-    assert all(torch.equal(a, b) for a, b in zip(_cut_batches(torch.zeros(4, dtype=torch.long)).values(True, True),
-                                                  plain.values(True, True)))
+    assert all(
+        torch.equal(a, b)
+        for a, b in zip(_cut_batches(torch.zeros(4, dtype=torch.long)).values(True, True), plain.values(True, True))
+    )
 
 
 def test_first_cut_needs_one_count_per_sub_env():

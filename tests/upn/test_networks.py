@@ -7,8 +7,7 @@ from ecode.upn import make_upn
 
 
 def _continuous_specs(obs_dim=5, design_dim=2, action_dim=3):
-    obs = Composite(observation=Unbounded(shape=(4, obs_dim)), design=Bounded(-1, 1, shape=(4, design_dim)),
-                    shape=(4,))
+    obs = Composite(observation=Unbounded(shape=(4, obs_dim)), design=Bounded(-1, 1, shape=(4, design_dim)), shape=(4,))
     return obs, Bounded(-2.0, 2.0, shape=(4, action_dim))
 
 
@@ -62,3 +61,32 @@ def test_init_scale_must_be_positive():
     obs_spec, action_spec = _continuous_specs()
     with pytest.raises(ValueError, match=r"init_scale=0\.0 is invalid: must be > 0\.01"):
         make_upn(obs_spec, action_spec, init_scale=0.0)
+
+
+def test_ppo_config_sets_every_network_keyword_of_make_upn():
+    import inspect
+
+    from ecode.upn import PPOConfig
+
+    keywords = [p for p in inspect.signature(make_upn).parameters.values() if p.kind == p.KEYWORD_ONLY]
+    own = {p.name for p in keywords} - {"activation", "in_keys"}  # fixed by the UPN's design, not settings
+    assert set(PPOConfig().network_kwargs()) == own
+
+
+def test_orthogonal_init_and_the_continuous_policy_forms():
+    env = make_env("hopper", num_envs=3, nthread=1)
+    plain, _ = make_upn(env.observation_spec, env.action_spec)
+    ortho, _ = make_upn(env.observation_spec, env.action_spec, orthogonal_init=True)
+    first = next(m for m in ortho.modules() if isinstance(m, torch.nn.Linear))
+    w = first.weight.detach()
+    # a tall [64, 13] matrix: its columns are orthogonal, of norm sqrt(2)
+    torch.testing.assert_close(w.T @ w, 2.0 * torch.eye(w.shape[1]), atol=1e-4, rtol=0)
+    v = next(m for m in plain.modules() if isinstance(m, torch.nn.Linear)).weight.detach()
+    assert not torch.allclose(v.T @ v, 2.0 * torch.eye(v.shape[1]), atol=1e-2)  # torch's default init is not
+    normal, _ = make_upn(
+        env.observation_spec, env.action_spec, distribution="normal", independent_scale=True, init_scale=0.5
+    )
+    td = normal(env.reset())
+    torch.testing.assert_close(td["scale"], torch.full_like(td["scale"], 0.5))
+    with pytest.raises(ValueError, match="distribution='beta' is invalid: choose from tanh_normal, normal"):
+        make_upn(env.observation_spec, env.action_spec, distribution="beta")

@@ -22,8 +22,15 @@ def test_batches_merge_to_the_statistics_of_all_the_data():
 
 
 def test_trainer_updates_and_saves_the_statistics_of_its_policy():
-    cfg = PPOConfig(num_envs=2, frames_per_batch=64, min_steps_per_env=32, minibatch_size=32, epochs=1,
-                    normalize_observations=True, reward_scale=0.1)
+    cfg = PPOConfig(
+        num_envs=2,
+        frames_per_batch=64,
+        min_steps_per_env=32,
+        minibatch_size=32,
+        epochs=1,
+        normalize_observations=True,
+        reward_scale=0.1,
+    )
     trainer = PPOTrainer(functools.partial(make_env, "cartpole", shaped=False), cfg, policy_mode="per_design")
     result = trainer.train((1.0,), steps=128, key="a")
     norm = trainer.policy(key="a").obs_norm

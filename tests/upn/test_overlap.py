@@ -1,5 +1,6 @@
 """ppo.overlap: collection in a second process, one update behind the learner (or, with ppo.overlap_refresh,
 refreshed epoch by epoch)."""
+
 import copy
 import functools
 import math
@@ -8,10 +9,12 @@ import pytest
 import torch
 from torchrl.envs import StepCounter
 
+from ecode.config import check_overrides
 from ecode.envs import make_env
 from ecode.envs.failure import DesignFailure
-from ecode.upn import PPOConfig, PPOTrainer, make_upn
+from ecode.upn import PPOConfig, PPOPolicy, PPOTrainer, make_upn
 from ecode.upn.overlap import CollectorProcess, flat_parameters, load_flat_parameters
+from ecode.upn.sources import refresh_schedule
 
 TINY = dict(num_envs=4, frames_per_batch=128, min_steps_per_env=64, minibatch_size=64, epochs=2)
 CARTPOLE = functools.partial(make_env, "cartpole")
@@ -55,13 +58,13 @@ def log_prob_under(actor, weights, data):
 
 def test_each_batch_is_collected_by_the_weights_from_before_the_last_update(monkeypatch):
     seen = []  # (the actor's weights as the update starts, the batch)
-    update = PPOTrainer._update
+    update = PPOPolicy.update
 
-    def recording(self, policy, data, *args, **kwargs):
-        seen.append((copy.deepcopy(policy.actor.state_dict()), data.clone()))
-        return update(self, policy, data, *args, **kwargs)
+    def recording(self, data, *args, **kwargs):
+        seen.append((copy.deepcopy(self.actor.state_dict()), data.clone()))
+        return update(self, data, *args, **kwargs)
 
-    monkeypatch.setattr(PPOTrainer, "_update", recording)
+    monkeypatch.setattr(PPOPolicy, "update", recording)
     t = overlapped()
     t.train((0.5,), steps=512)
     t.close()
@@ -75,10 +78,13 @@ def test_each_batch_is_collected_by_the_weights_from_before_the_last_update(monk
             assert not torch.allclose(log_prob(own, data), data["action_log_prob"])
 
 
-@pytest.mark.parametrize(("setting", "other"), [
-    ({"overlap": True}, {"overlap": False}),  # against sequential PPO
-    ({"overlap": True, "overlap_refresh": True}, {"overlap": True}),  # against one update stale
-])
+@pytest.mark.parametrize(
+    ("setting", "other"),
+    [
+        ({"overlap": True}, {"overlap": False}),  # against sequential PPO
+        ({"overlap": True, "overlap_refresh": True}, {"overlap": True}),  # against one update stale
+    ],
+)
 def test_overlapped_runs_repeat_exactly_and_differ_from_others(setting, other):
     results = []
     for overrides in (setting, setting, other):
@@ -98,7 +104,7 @@ def test_per_design_policies_overlap_too():
     a, b = t.train((0.5,), steps=512), t.train((1.5,), steps=512)
     t.close()
     assert a.steps == b.steps == 512 and math.isfinite(a.score) and math.isfinite(b.score)
-    assert len(t._policies) == 2
+    assert len(t.policies) == 2
 
 
 def test_an_exploding_design_in_the_collector_process_is_a_scored_failure():
@@ -141,12 +147,25 @@ def test_an_env_the_fast_collector_cannot_drive_names_the_overlap_setting():
     t.close()
 
 
-@pytest.mark.parametrize(("overrides", "match"), [
-    ({"overlap": "yes"}, "ppo.overlap='yes' is invalid"),
-    ({"overlap": True, "overlap_refresh": 1}, "ppo.overlap_refresh=1 is invalid: choose from true, false"),
-    ({"overlap_refresh": True}, "ppo.overlap_refresh=true .* needs ppo.overlap=true"),
-    ({"overlap": True, "collector": "torchrl"}, "ppo.overlap=true .* got torchrl"),
-])
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        (["ppo.overlap=maybe"], "ppo.overlap=maybe is invalid: .* not a valid bool"),
+        (["ppo.overlap_refresh=sometimes"], "ppo.overlap_refresh=sometimes is invalid: .* not a valid bool"),
+    ],
+)
+def test_overlap_settings_of_the_wrong_type_name_their_key(overrides, match):
+    with pytest.raises(ValueError, match=match):
+        check_overrides(["env=hopper", *overrides])
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"overlap_refresh": True}, "ppo.overlap_refresh=true .* needs ppo.overlap=true"),
+        ({"overlap": True, "collector": "torchrl"}, "ppo.overlap=true .* got torchrl"),
+    ],
+)
 def test_bad_overlap_settings_are_rejected(overrides, match):
     with pytest.raises(ValueError, match=match):
         PPOConfig(**overrides)
@@ -176,9 +195,12 @@ def test_close_kills_a_worker_that_does_not_stop(monkeypatch):
 
 def test_overlap_passes_stagger_cuts_to_the_collector_process(monkeypatch):
     seen = []
-    update = PPOTrainer._update
-    monkeypatch.setattr(PPOTrainer, "_update", lambda self, policy, data, *args, **kwargs: seen.append(
-        data.clone()) or update(self, policy, data, *args, **kwargs))
+    update = PPOPolicy.update
+    monkeypatch.setattr(
+        PPOPolicy,
+        "update",
+        lambda self, data, *args, **kwargs: seen.append(data.clone()) or update(self, data, *args, **kwargs),
+    )
     t = overlapped(functools.partial(make_env, "cartpole", max_episode_steps=25), stagger=1.0)
     result = t.train((0.5,), steps=512)
     t.close()
@@ -190,31 +212,29 @@ def test_overlap_passes_stagger_cuts_to_the_collector_process(monkeypatch):
 
 
 def test_refresh_steps_spread_the_epochs_over_the_rollout():
-    t = overlapped(epochs=4)
-    assert t._refresh_steps(32) == {1: 8, 2: 16, 3: 24}
-    assert t._refresh_steps(30) == {1: 8, 2: 15, 3: 23}  # ceil(e * T / E)
-    assert t._refresh_steps(2) == {1: 1, 2: 1}  # epoch 3's step would be past the rollout: not sent
-    t.close()
+    assert refresh_schedule(4, 32) == {1: 8, 2: 16, 3: 24}
+    assert refresh_schedule(4, 30) == {1: 8, 2: 15, 3: 23}  # ceil(e * T / E)
+    assert refresh_schedule(4, 2) == {1: 1, 2: 1}  # epoch 3's step would be past the rollout: not sent
 
 
 @pytest.mark.parametrize("normalize", [False, True])  # the refreshes send parameters only, never the statistics
 def test_with_refresh_each_step_is_collected_by_the_weights_its_schedule_names(monkeypatch, normalize):
     seen = []  # (the actor's weights after each epoch of the update, from before it on; the batch)
-    update = PPOTrainer._update
+    update = PPOPolicy.update
 
-    def recording(self, policy, data, shuffles=None, after_epoch=None):
-        weights = [copy.deepcopy(policy.actor.state_dict())]
+    def recording(self, data, shuffles=None, after_epoch=None):
+        weights = [copy.deepcopy(self.actor.state_dict())]
 
         def snapshot(epoch):
-            weights.append(copy.deepcopy(policy.actor.state_dict()))
+            weights.append(copy.deepcopy(self.actor.state_dict()))
             if after_epoch is not None:
                 after_epoch(epoch)
 
-        out = update(self, policy, data, shuffles, after_epoch=snapshot)
+        out = update(self, data, shuffles, after_epoch=snapshot)
         seen.append((weights, data.clone()))
         return out
 
-    monkeypatch.setattr(PPOTrainer, "_update", recording)
+    monkeypatch.setattr(PPOPolicy, "update", recording)
     # 4 sub-envs x 32 steps: epochs 1-3 due at steps 8, 16, 24
     t = overlapped(epochs=4, overlap_refresh=True, normalize_observations=normalize)
     t.train((0.5,), steps=512)
@@ -227,7 +247,7 @@ def test_with_refresh_each_step_is_collected_by_the_weights_its_schedule_names(m
     for j in range(1, 4):
         weights, data = seen[j - 1][0], seen[j][1]  # batch j was collected during update j-1
         for e, lo in enumerate((0, 8, 16, 24)):
-            part = data[:, lo:lo + 8]
+            part = data[:, lo : lo + 8]
             torch.testing.assert_close(log_prob(weights[e], part), part["action_log_prob"])
             others = [w for i, w in enumerate(weights) if i != e]
             assert not any(torch.allclose(log_prob(w, part), part["action_log_prob"]) for w in others)

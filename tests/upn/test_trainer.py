@@ -9,7 +9,7 @@ from torchrl.envs import RewardSum, Transform
 
 from ecode.envs import make_env
 from ecode.envs.failure import DesignFailure
-from ecode.upn import PPOConfig, PPOTrainer
+from ecode.upn import PPOConfig, PPOPolicy, PPOTrainer
 
 TINY = dict(num_envs=4, frames_per_batch=128, min_steps_per_env=64, minibatch_size=64, epochs=2)
 
@@ -70,8 +70,10 @@ def test_state_dict_round_trip_restores_policies_and_optimiser():
     fresh.load_state_dict(t.state_dict())
     for a, b in zip(t.policy(key=3).actor.parameters(), fresh.policy(key=3).actor.parameters()):
         assert torch.equal(a, b)
-    assert fresh.policy(key=3).optimizer.state_dict()["state"].keys() == \
-        t.policy(key=3).optimizer.state_dict()["state"].keys()
+    assert (
+        fresh.policy(key=3).optimizer.state_dict()["state"].keys()
+        == t.policy(key=3).optimizer.state_dict()["state"].keys()
+    )
     with pytest.raises(ValueError, match="policy_mode"):
         trainer("shared").load_state_dict(t.state_dict())
 
@@ -93,8 +95,11 @@ def test_eval_score_mode_counts_evaluation_steps_in_the_trial():
 
 def test_ppo_learns_cartpole():
     torch.manual_seed(0)
-    t = PPOTrainer(functools.partial(make_env, "cartpole", shaped=False),
-                   PPOConfig(num_envs=8, frames_per_batch=1024, min_steps_per_env=500), seed=0)
+    t = PPOTrainer(
+        functools.partial(make_env, "cartpole", shaped=False),
+        PPOConfig(num_envs=8, frames_per_batch=1024, min_steps_per_env=500),
+        seed=0,
+    )
     first = t.train((0.5,), steps=2048).score
     for _ in range(5):
         last = t.train((0.5,), steps=8192).score
@@ -135,7 +140,7 @@ def test_train_many_gives_each_design_what_train_would_give_it():
     # worth exp(-((l - 1.425) / 1)**2), so a return divided by its length tells the design.
     env = make_env("cartpole", design=[[d[0]] for d in designs], num_envs=3)
     rewards = env.rollout(1)["next", "reward"].squeeze()
-    per_step = torch.tensor([math.exp(-((d[0] - 1.425) / 1.0) ** 2) for d in designs])
+    per_step = torch.tensor([math.exp(-(((d[0] - 1.425) / 1.0) ** 2)) for d in designs])
     torch.testing.assert_close(rewards, per_step)
     assert results[1].score > results[0].score and results[1].score > results[2].score
 
@@ -217,15 +222,15 @@ def test_compiled_minibatch_steps_learn_what_eager_ones_do():
     eager, compiled = trainer(), trainer(compile=True)
     policy_e, policy_c = eager.policy(), compiled.policy()
     policy_c.load_state_dict(policy_e.state_dict())
-    env = eager._make_env((1.0,), 4)
+    env = eager.make_env((1.0,), 4)
     with torch.no_grad():
         data = env.rollout(64, policy_e.actor, break_when_any_done=False)
     before = copy.deepcopy(policy_e.actor.state_dict())
     for _ in range(2):  # the second update runs the compiled graph again, with Adam's state
         torch.manual_seed(0)
-        losses_e, _ = eager._update(policy_e, data.clone())
+        losses_e, _ = policy_e.update(data.clone())
         torch.manual_seed(0)
-        losses_c, _ = compiled._update(policy_c, data.clone())
+        losses_c, _ = policy_c.update(data.clone())
     assert losses_e.keys() == losses_c.keys()
     for k in losses_e:
         assert losses_c[k] == pytest.approx(losses_e[k], rel=1e-3, abs=1e-5), k
@@ -242,7 +247,7 @@ def test_compiled_minibatch_steps_learn_what_eager_ones_do():
 
 def rollout(t, steps=64):
     policy = t.policy()
-    env = t._make_env((1.0,), 4)
+    env = t.make_env((1.0,), 4)
     with torch.no_grad():
         return policy, env.rollout(steps, policy.actor, break_when_any_done=False)
 
@@ -252,7 +257,7 @@ def test_an_overflowing_probability_ratio_is_capped_not_nan():
     policy, data = rollout(t)
     data["action_log_prob"][0, 0] = -1e4  # a saturated action's log-prob: its ratio overflows to inf uncapped
     before = copy.deepcopy(policy.actor.state_dict())
-    losses, skipped = t._update(policy, data)
+    losses, skipped = policy.update(data)
     assert skipped == 0 and math.isfinite(losses["loss_objective"])
     after = policy.actor.state_dict()
     assert any(not torch.equal(after[k], before[k]) for k in before)
@@ -263,7 +268,7 @@ def test_a_minibatch_step_whose_gradient_is_not_finite_is_skipped():
     policy, data = rollout(t)
     data["next", "reward"][0, -1] = float("nan")  # GAE carries it back through sub-env 0's 64 samples
     before = copy.deepcopy(policy.actor.state_dict())
-    _, skipped = t._update(policy, data)
+    _, skipped = policy.update(data)
     assert skipped == 8  # 2 epochs of 4 minibatches of 64, each holding some of those samples
     after = policy.actor.state_dict()
     assert all(torch.equal(after[k], before[k]) for k in before)
@@ -274,8 +279,10 @@ def test_an_update_that_diverges_stops_with_a_clear_error():
     policy, data = rollout(t)
     with torch.no_grad():
         next(policy.critic.parameters()).fill_(float("nan"))  # a diverged critic
-    with pytest.raises(FloatingPointError, match=r"PPO diverged: the policy's weights are no longer finite.* lower ppo.lr"):
-        t._update(policy, data)
+    with pytest.raises(
+        FloatingPointError, match=r"PPO diverged: the policy's weights are no longer finite.* lower ppo.lr"
+    ):
+        policy.update(data)
 
 
 def test_each_epoch_draws_its_shuffle_after_the_last_epochs_steps(monkeypatch):
@@ -292,7 +299,7 @@ def test_each_epoch_draws_its_shuffle_after_the_last_epochs_steps(monkeypatch):
 
 def test_init_scale_reaches_the_policy_and_bad_values_are_rejected():
     t = trainer(env="hopper", init_scale=0.25, normalize_observations=True)
-    env = t._make_env((1.0, 1.0), 2)
+    env = t.make_env((1.0, 1.0), 2)
     with torch.no_grad():
         scale = t.policy().actor(env.reset())["scale"]
     env.close()
@@ -301,43 +308,13 @@ def test_init_scale_reaches_the_policy_and_bad_values_are_rejected():
         PPOConfig(init_scale=0.01)
 
 
-def _batch(done, reward, terminated=None):
-    """A collected batch of shape [env, time] with the keys the score reads."""
-    from tensordict import TensorDict
-    done = torch.tensor(done, dtype=torch.bool).unsqueeze(-1)
-    reward = torch.tensor(reward, dtype=torch.float32).unsqueeze(-1)
-    terminated = torch.zeros_like(done) if terminated is None else torch.tensor(terminated).bool().unsqueeze(-1)
-    return TensorDict({"next": {"done": done, "episode_reward": reward, "terminated": terminated}},
-                      batch_size=done.shape[:2])
-
-
-def test_finished_episodes_know_the_step_they_started_at_across_batches():
-    from ecode.upn.trainer import _finished_episodes
-    starts = [0, 0]
-    first = _finished_episodes(_batch([[0, 1, 0], [0, 0, 0]], [[1, 2, 1], [1, 2, 3]]), starts, offset=0)
-    assert first == [(0, 2.0)] and starts == [2, 0]
-    second = _finished_episodes(_batch([[1, 0, 1], [0, 1, 0]], [[5, 1, 7], [4, 9, 1]]), starts, offset=3)
-    # time order: env 0 ends at step 3 (started at 2), env 1 at step 4 (started at 0), env 0 at step 5 (at 4)
-    assert second == [(2, 5.0), (0, 9.0), (4, 7.0)] and starts == [6, 5]
-
-
-def test_finished_episodes_leave_out_first_episodes_cut_short_by_stagger():
-    from ecode.upn.trainer import _finished_episodes
-    starts = [0, 0, 0]
-    cuts = torch.tensor([2, 2, 0])  # envs 0 and 1 cut after 2 steps; env 1 terminated then anyway
-    episodes = _finished_episodes(_batch([[0, 1, 0, 0, 1], [0, 1, 0, 0, 0], [0, 1, 0, 0, 0]],
-                                         [[1, 2, 1, 2, 3], [1, 2, 1, 1, 1], [1, 2, 1, 1, 1]],
-                                         terminated=[[0] * 5, [0, 1, 0, 0, 0], [0] * 5]), starts, 0, cuts)
-    # env 0's cut episode is left out, its second (same length, not its first) kept; env 2 had no cut
-    assert episodes == [(0, 2.0), (0, 2.0), (2, 3.0)] and starts == [5, 2, 2]
-
-
 def test_stagger_cuts_the_last_sub_envs_first_episodes_and_scores_without_them(monkeypatch):
     seen, drawn = [], []
-    update, first_cuts = PPOTrainer._update, PPOTrainer._first_cuts
-    monkeypatch.setattr(PPOTrainer, "_update", lambda self, policy, data, shuffles=None: seen.append(
-        data.clone()) or update(self, policy, data, shuffles))
-    monkeypatch.setattr(PPOTrainer, "_first_cuts", lambda self, k, n: drawn.append(first_cuts(self, k, n)) or drawn[-1])
+    update, first_cuts = PPOPolicy.update, PPOTrainer.first_cuts
+    monkeypatch.setattr(
+        PPOPolicy, "update", lambda self, data, shuffles=None: seen.append(data.clone()) or update(self, data, shuffles)
+    )
+    monkeypatch.setattr(PPOTrainer, "first_cuts", lambda self, k, n: drawn.append(first_cuts(self, k, n)) or drawn[-1])
     env_fn = functools.partial(make_env, "cartpole", max_episode_steps=25)
     result = PPOTrainer(env_fn, PPOConfig(**{**TINY, "stagger": 0.5}), seed=0).train((0.5,), steps=512)
     cuts = drawn[0].tolist()
@@ -355,8 +332,11 @@ def test_stagger_must_be_a_fraction_and_needs_the_fast_collector():
     for bad in (1.5, -0.1, True, "half"):
         with pytest.raises(ValueError, match=f"ppo.stagger={bad!r} is invalid: must be a fraction of sub-envs"):
             PPOConfig(stagger=bad)
-    with pytest.raises(ValueError, match="ppo.stagger=0.5 cuts episodes in ecode's FastCollector: it needs "
-                                         "ppo.collector=fast or auto, got torchrl"):
+    with pytest.raises(
+        ValueError,
+        match="ppo.stagger=0.5 cuts episodes in ecode's FastCollector: it needs "
+        "ppo.collector=fast or auto, got torchrl",
+    ):
         PPOConfig(stagger=0.5, collector="torchrl")
 
 
@@ -367,17 +347,12 @@ def test_stagger_on_an_env_the_fast_collector_cannot_drive_names_the_fix():
         return env
 
     t = PPOTrainer(with_reward_sum, PPOConfig(**{**TINY, "stagger": 0.5}), seed=0)
-    with pytest.raises(ValueError, match="ppo.stagger=0.5 needs ecode's FastCollector, which cannot drive this env "
-                                         r"\(see .*\): set ppo.stagger=0"):
+    with pytest.raises(
+        ValueError,
+        match="ppo.stagger=0.5 needs ecode's FastCollector, which cannot drive this env "
+        r"\(see .*\): set ppo.stagger=0",
+    ):
         t.train((0.5,), steps=512)
-
-
-def test_train_started_scores_the_last_episodes_to_start_with_room_to_finish():
-    from ecode.upn.trainer import _with_room
-    episodes = [(0, 10.0), (0, 30.0), (0, 20.0), (40, 1.0), (55, 2.0), (61, 99.0)]
-    assert _with_room(episodes, latest_start=60, n=2) == [1.0, 2.0]  # 61 started too late to be sure to end
-    assert sorted(_with_room(episodes, latest_start=30, n=1)) == [10.0, 20.0, 30.0]  # ties all count
-    assert _with_room(episodes, latest_start=-1, n=3) == []
 
 
 def test_train_started_scores_other_episodes_only_when_some_had_room_to_finish():

@@ -2,7 +2,7 @@
 # parameter scales (copy ecode/envs/mujoco/robots/hopper.yaml; its base_xml may be your XML, relative to it):
 #   python -m ecode.train env=robot env.robot=path/to/my_robot.yaml [env.name=my_robot]
 name: robot              # the env's name in run directories and summaries
-robot: ???               # the robot YAML
+robot: null              # the robot YAML (required)
 budget_steps: 2_130_000
 backend: batched         # batched | gymnasium, as for the bundled robots
 nthread: 2

@@ -120,13 +120,12 @@ class MujocoEnvBase(EnvBase):
         self._steps_taken = 0
         self.design_version = 0
         space = self.design_space
-        theta = space._check(space.default if design is None else design, torch.float64)
+        theta = space.validate(space.default if design is None else design, torch.float64)
         if theta.ndim == 1:
             theta = theta.expand(num_envs, space.dim)
         if theta.shape != (num_envs, space.dim):
             raise ValueError(
-                f"design shape {list(theta.shape)} is invalid: expected [{space.dim}] or "
-                f"[{num_envs}, {space.dim}]"
+                f"design shape {list(theta.shape)} is invalid: expected [{space.dim}] or [{num_envs}, {space.dim}]"
             )
         self._design = theta.numpy().copy()
         cache: dict[tuple[float, ...], MorphedDesign] = {}
@@ -189,9 +188,7 @@ class MujocoEnvBase(EnvBase):
             ValueError: a design of the wrong shape or outside the box.
             DesignFailure: a new design's model does not compile.
         """
-        ids, values = resolve_design_update(
-            self.design_space, theta, self.batch_size, env_ids, torch.float64, "cpu"
-        )
+        ids, values = resolve_design_update(self.design_space, theta, self.batch_size, env_ids, torch.float64, "cpu")
         targets = range(self.num_envs) if ids is None else ids.tolist()
         rows = values.reshape(-1, self.design_space.dim).numpy()
         cache = {m.design: m for m in self._morphed}
@@ -277,9 +274,7 @@ class MujocoEnvBase(EnvBase):
         i = int(ids[k])
         if flags[k].any():
             kind = UNSTABLE_WARNINGS[int(_UNSTABLE_IDS[np.flatnonzero(flags[k])[0]])]
-            raise self._fail(
-                i, f"MuJoCo warning {kind} (non-finite or huge state: the simulation is unstable)"
-            )
+            raise self._fail(i, f"MuJoCo warning {kind} (non-finite or huge state: the simulation is unstable)")
         raise self._fail(i, "non-finite observation, qpos or qvel")
 
     # ------------------------------------------------------------------ reset / step

@@ -69,9 +69,7 @@ class _SharedIds:
 
 
 # MujocoEnv's rendering arguments: no renderer here
-_RENDER_KWARGS = frozenset(
-    {"render_mode", "width", "height", "camera_id", "camera_name", "max_geom", "visual_options"}
-)
+_RENDER_KWARGS = frozenset({"render_mode", "width", "height", "camera_id", "camera_name", "max_geom", "visual_options"})
 
 
 # ---------------------------------------------------------------------- robot classes
@@ -174,8 +172,13 @@ class _Planar(_Task):
     """Hopper and Walker2d: observation qpos[1:] and clipped qvel; x from qpos[0]."""
 
     scalars = (
-        "frame_skip", "forward_reward_weight", "ctrl_cost_weight", "healthy_reward",
-        "terminate_when_unhealthy", "reset_noise_scale", "exclude_current_positions_from_observation",
+        "frame_skip",
+        "forward_reward_weight",
+        "ctrl_cost_weight",
+        "healthy_reward",
+        "terminate_when_unhealthy",
+        "reset_noise_scale",
+        "exclude_current_positions_from_observation",
     )
 
     def position(self, model, data):
@@ -232,9 +235,16 @@ class _Ant(_Task):
     gym_class = AntEnv
     ranges = ("healthy_z_range", "contact_force_range")
     scalars = (
-        "frame_skip", "forward_reward_weight", "ctrl_cost_weight", "contact_cost_weight",
-        "healthy_reward", "main_body", "terminate_when_unhealthy", "reset_noise_scale",
-        "exclude_current_positions_from_observation", "include_cfrc_ext_in_observation",
+        "frame_skip",
+        "forward_reward_weight",
+        "ctrl_cost_weight",
+        "contact_cost_weight",
+        "healthy_reward",
+        "main_body",
+        "terminate_when_unhealthy",
+        "reset_noise_scale",
+        "exclude_current_positions_from_observation",
+        "include_cfrc_ext_in_observation",
     )
     post_constraint = True  # the contact cost reads cfrc_ext, observed or not
 
@@ -286,10 +296,17 @@ class _Humanoid(_Task):
     gym_class = HumanoidEnv
     ranges = ("healthy_z_range", "contact_cost_range")
     scalars = (
-        "frame_skip", "forward_reward_weight", "ctrl_cost_weight", "contact_cost_weight",
-        "healthy_reward", "terminate_when_unhealthy", "reset_noise_scale",
-        "exclude_current_positions_from_observation", "include_cinert_in_observation",
-        "include_cvel_in_observation", "include_qfrc_actuator_in_observation",
+        "frame_skip",
+        "forward_reward_weight",
+        "ctrl_cost_weight",
+        "contact_cost_weight",
+        "healthy_reward",
+        "terminate_when_unhealthy",
+        "reset_noise_scale",
+        "exclude_current_positions_from_observation",
+        "include_cinert_in_observation",
+        "include_cvel_in_observation",
+        "include_qfrc_actuator_in_observation",
         "include_cfrc_ext_in_observation",
     )
     post_constraint = True  # the contact cost reads cfrc_ext, observed or not
@@ -489,9 +506,7 @@ class BatchedMujocoEnv(MujocoEnvBase):
         unknown = set(kwargs) - set(defaults)
         rendering = sorted(unknown & _RENDER_KWARGS)
         if rendering:
-            raise ValueError(
-                f"{', '.join(rendering)}: backend='batched' does not render; use backend='gymnasium'"
-            )
+            raise ValueError(f"{', '.join(rendering)}: backend='batched' does not render; use backend='gymnasium'")
         if unknown:
             cls = self._task_class_name()
             raise TypeError(f"{cls} got unexpected keyword argument(s): {', '.join(sorted(unknown))}")

@@ -25,7 +25,7 @@ class MujocoDesignEnv(MujocoEnvBase):
     than ``SerialEnv``/``ParallelEnv``/``SyncVectorEnv`` of ``GymWrapper``:
     ``benchmarks/results/mujoco_batching.md``). Sub-envs with equal designs
     share one compiled model. This is the reference backend
-    (``make_env(name, backend="gymnasium")``, the default);
+    (``make_env(name, backend="gymnasium")``);
     :class:`~ecode.envs.mujoco.BatchedMujocoEnv` (``backend="batched"``)
     computes the same env natively in batch, faster. Both share
     :class:`~ecode.envs.mujoco.base.MujocoEnvBase` (designs, specs, seeding,
@@ -92,9 +92,7 @@ class MujocoDesignEnv(MujocoEnvBase):
     # ------------------------------------------------------------------ building
     def _build(self) -> None:
         self._envs = [self._make_gym_env(m) for m in self._morphed]
-        self._obs = np.zeros(
-            (self.num_envs, *self._envs[0].observation_space.shape), dtype=np.float32
-        )
+        self._obs = np.zeros((self.num_envs, *self._envs[0].observation_space.shape), dtype=np.float32)
 
     def _make_gym_env(self, morphed: MorphedDesign):
         try:

@@ -82,8 +82,6 @@ def make_gym_env(morphed: MorphedDesign, **kwargs):
     if "xml_file" in kwargs:
         raise ValueError("xml_file is set by the design: remove it from the env kwargs")
     robot = morphed.robot
-    env = gym_env_class(robot.env_id)(
-        model=morphed.model, xml_file=robot.base_xml, **morphed.gym_kwargs(kwargs)
-    )
+    env = gym_env_class(robot.env_id)(model=morphed.model, xml_file=robot.base_xml, **morphed.gym_kwargs(kwargs))
     env.init_qpos = morphed.init_qpos.copy()
     return env

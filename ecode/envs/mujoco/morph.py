@@ -45,7 +45,8 @@ __all__ = ["MorphedDesign", "lowest_point", "morph_design", "robot_geom_ids"]
 _HINGE_OR_BALL = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_BALL)
 _AXIS_GEOMS = (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER)
 _SPHERE, _CAPSULE, _CYLINDER, _BOX, _ELLIPSOID = (
-    int(t) for t in (
+    int(t)
+    for t in (
         mujoco.mjtGeom.mjGEOM_SPHERE,
         mujoco.mjtGeom.mjGEOM_CAPSULE,
         mujoco.mjtGeom.mjGEOM_CYLINDER,
@@ -270,9 +271,7 @@ def _check_robot(robot: RobotSpec, spec: mujoco.MjSpec) -> None:
         for name in p.geoms:
             geom = spec.geom(name)
             if geom is None:
-                raise ValueError(
-                    f"robot {robot.name!r}: geom {name!r} of parameter {p.name!r} is not a geom of {src}"
-                )
+                raise ValueError(f"robot {robot.name!r}: geom {name!r} of parameter {p.name!r} is not a geom of {src}")
             if p.kind != "radius_scale" and geom.type not in (*_AXIS_GEOMS, mujoco.mjtGeom.mjGEOM_SPHERE):
                 raise ValueError(
                     f"robot {robot.name!r}: geom {name!r} of parameter {p.name!r} has type "
@@ -281,9 +280,7 @@ def _check_robot(robot: RobotSpec, spec: mujoco.MjSpec) -> None:
     for joint in robot.init_qpos:
         j = spec.joint(joint)
         if j is None or j.type not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
-            raise ValueError(
-                f"robot {robot.name!r}: init_qpos joint {joint!r} is not a hinge or slide joint of {src}"
-            )
+            raise ValueError(f"robot {robot.name!r}: init_qpos joint {joint!r} is not a hinge or slide joint of {src}")
 
 
 def _cached(robot: RobotSpec) -> list:
@@ -353,9 +350,7 @@ def _default_height(robot: RobotSpec) -> float:
 
 def _morph(robot: RobotSpec, design: tuple[float, ...]):
     spec = _cached(robot)[1].copy()
-    segments = frozenset(
-        name for p in robot.parameters if p.kind != "radius_scale" for name in p.geoms
-    )
+    segments = frozenset(name for p in robot.parameters if p.kind != "radius_scale" for name in p.geoms)
     for p, value in zip(robot.parameters, design):
         factor = p.factor(value)
         for name in p.geoms:
@@ -387,11 +382,9 @@ def morph_design(robot, design=None) -> MorphedDesign:
     """
     robot = load_robot(robot)
     space = robot.design_space
-    theta = space._check(space.default if design is None else design, torch.float64)
+    theta = space.validate(space.default if design is None else design, torch.float64)
     if theta.ndim != 1:
-        raise ValueError(
-            f"design shape {list(theta.shape)} is invalid for one model: expected [{space.dim}]"
-        )
+        raise ValueError(f"design shape {list(theta.shape)} is invalid for one model: expected [{space.dim}]")
     values = tuple(float(v) for v in theta.tolist())
     spec, model, init_qpos, height = _morph(robot, values)
     default = _default_height(robot)

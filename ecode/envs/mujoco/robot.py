@@ -56,8 +56,18 @@ BUNDLED_ROBOTS = ("ant", "ant_broken", "hopper", "humanoid", "max_humanoid", "wa
 
 ROBOTS_DIR = Path(__file__).with_name("robots")
 _ROBOT_KEYS = {
-    "name", "description", "env_id", "base_xml", "root_body", "max_episode_steps",
-    "spawn_clearance", "init_qpos", "height_scaled", "env_kwargs", "remove", "parameters",
+    "name",
+    "description",
+    "env_id",
+    "base_xml",
+    "root_body",
+    "max_episode_steps",
+    "spawn_clearance",
+    "init_qpos",
+    "height_scaled",
+    "env_kwargs",
+    "remove",
+    "parameters",
 }
 _REQUIRED_ROBOT_KEYS = ("name", "env_id", "base_xml", "root_body", "parameters")
 _PARAM_KEYS = {"name", "kind", "low", "high", "default", "geoms", "reference"}
@@ -68,9 +78,7 @@ _LOADED: dict[str, RobotSpec] = {}
 def _str_tuple(value, what: str) -> tuple[str, ...]:
     if isinstance(value, str):
         value = [value]
-    if not isinstance(value, Sequence) or not value or not all(
-        isinstance(v, str) and v for v in value
-    ):
+    if not isinstance(value, Sequence) or not value or not all(isinstance(v, str) and v for v in value):
         raise ValueError(f"{what} {value!r} is invalid: expected a non-empty list of names")
     return tuple(value)
 
@@ -109,16 +117,10 @@ class MorphParameter:
         for key in ("low", "high", "default"):
             object.__setattr__(self, key, getattr(bounds, key))
         if self.kind not in KINDS:
-            raise ValueError(
-                f"parameter {self.name!r}: kind {self.kind!r} is invalid: choose from "
-                f"{', '.join(KINDS)}"
-            )
+            raise ValueError(f"parameter {self.name!r}: kind {self.kind!r} is invalid: choose from {', '.join(KINDS)}")
         object.__setattr__(self, "geoms", _str_tuple(self.geoms, f"parameter {self.name!r}: geoms"))
         if self.reference is not None and self.kind != "length":
-            raise ValueError(
-                f"parameter {self.name!r}: reference is only allowed for kind 'length', "
-                f"not {self.kind!r}"
-            )
+            raise ValueError(f"parameter {self.name!r}: reference is only allowed for kind 'length', not {self.kind!r}")
         if self.kind == "length":
             ref = self.default if self.reference is None else self.reference
             try:
@@ -126,14 +128,11 @@ class MorphParameter:
             except (TypeError, ValueError):
                 ref = math.nan
             if not (math.isfinite(ref) and ref > 0):
-                raise ValueError(
-                    f"parameter {self.name!r}: reference {self.reference!r} is invalid: must be > 0"
-                )
+                raise ValueError(f"parameter {self.name!r}: reference {self.reference!r} is invalid: must be > 0")
             object.__setattr__(self, "reference", ref)
         if self.kind != "length" and self.low <= 0:
             raise ValueError(
-                f"parameter {self.name!r}: low {self.low} is invalid for kind {self.kind!r}: "
-                "scale factors must be > 0"
+                f"parameter {self.name!r}: low {self.low} is invalid for kind {self.kind!r}: scale factors must be > 0"
             )
 
     @property
@@ -208,32 +207,22 @@ class RobotSpec:
         object.__setattr__(self, "parameters", params)
         steps = self.max_episode_steps
         if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 1):
-            raise ValueError(
-                f"robot {self.name!r}: max_episode_steps={steps!r} is invalid: must be an integer >= 1"
-            )
+            raise ValueError(f"robot {self.name!r}: max_episode_steps={steps!r} is invalid: must be an integer >= 1")
         clearance = float(self.spawn_clearance)
         if not (math.isfinite(clearance) and clearance >= 0):
-            raise ValueError(
-                f"robot {self.name!r}: spawn_clearance={self.spawn_clearance!r} is invalid: must be >= 0"
-            )
+            raise ValueError(f"robot {self.name!r}: spawn_clearance={self.spawn_clearance!r} is invalid: must be >= 0")
         object.__setattr__(self, "spawn_clearance", clearance)
-        object.__setattr__(
-            self, "init_qpos", {str(k): float(v) for k, v in dict(self.init_qpos).items()}
-        )
+        object.__setattr__(self, "init_qpos", {str(k): float(v) for k, v in dict(self.init_qpos).items()})
         scaled = {}
         for key, value in dict(self.height_scaled).items():
             if not (isinstance(value, Sequence) and len(value) == 2):
-                raise ValueError(
-                    f"robot {self.name!r}: height_scaled {key}={value!r} is invalid: expected [low, high]"
-                )
+                raise ValueError(f"robot {self.name!r}: height_scaled {key}={value!r} is invalid: expected [low, high]")
             scaled[str(key)] = (float(value[0]), float(value[1]))
         object.__setattr__(self, "height_scaled", scaled)
         object.__setattr__(self, "env_kwargs", dict(self.env_kwargs))
         for key in ("xml_file", *scaled):
             if key in self.env_kwargs:
-                raise ValueError(
-                    f"robot {self.name!r}: env_kwargs may not set {key!r}: it is derived from the design"
-                )
+                raise ValueError(f"robot {self.name!r}: env_kwargs may not set {key!r}: it is derived from the design")
         object.__setattr__(self, "remove", tuple(self.remove))
         # the design space, built once (it validates names and bounds)
         space = DesignSpace([p.design_parameter for p in params], name=self.name)
@@ -261,17 +250,13 @@ class RobotSpec:
         label = spec.get("name", source)
         unknown = sorted(str(k) for k in spec if k not in _ROBOT_KEYS)
         if unknown:
-            raise ValueError(
-                f"robot {label!r}: unknown keys {unknown}: allowed are {', '.join(sorted(_ROBOT_KEYS))}"
-            )
+            raise ValueError(f"robot {label!r}: unknown keys {unknown}: allowed are {', '.join(sorted(_ROBOT_KEYS))}")
         missing = [k for k in _REQUIRED_ROBOT_KEYS if k not in spec]
         if missing:
             raise ValueError(f"robot {label!r}: missing keys {missing}")
         raw_params = spec["parameters"]
         if not isinstance(raw_params, Sequence) or isinstance(raw_params, str):
-            raise ValueError(
-                f"robot {label!r}: parameters {raw_params!r} are invalid: expected a list of mappings"
-            )
+            raise ValueError(f"robot {label!r}: parameters {raw_params!r} are invalid: expected a list of mappings")
         params = []
         for raw in raw_params:
             if not isinstance(raw, Mapping):
@@ -284,9 +269,7 @@ class RobotSpec:
                 )
             lacking = [k for k in _REQUIRED_PARAM_KEYS if k not in raw]
             if lacking:
-                raise ValueError(
-                    f"robot {label!r}: parameter {raw.get('name')!r} is missing keys {lacking}"
-                )
+                raise ValueError(f"robot {label!r}: parameter {raw.get('name')!r} is missing keys {lacking}")
             params.append(MorphParameter(**raw))
         remove = spec.get("remove") or ()
         if remove:
@@ -363,9 +346,7 @@ def load_robot(robot) -> RobotSpec:
             _LOADED[robot] = RobotSpec.from_yaml(ROBOTS_DIR / f"{robot}.yaml")
         if robot in _LOADED:
             return _LOADED[robot]
-    raise ValueError(
-        f"unknown robot {robot!r}: choose from {', '.join(robot_names())} or give a robot YAML path"
-    )
+    raise ValueError(f"unknown robot {robot!r}: choose from {', '.join(robot_names())} or give a robot YAML path")
 
 
 def robot_names() -> tuple[str, ...]:

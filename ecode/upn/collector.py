@@ -2,9 +2,8 @@
 
 TorchRL's ``Collector`` steps a ``TransformedEnv`` through ``EnvBase.step``,
 runs every transform, calls the policy through TensorDict modules and moves
-the carried data with ``step_mdp``: about 1 ms per batched step on this
-2-core machine, as much as 16 Hopper sub-envs' physics
-(``benchmarks/results/throughput.md``). ecode's envs step all their sub-envs
+the carried data with ``step_mdp``: per batched step, that overhead can cost as
+much as the physics of many sub-envs. ecode's envs step all their sub-envs
 in one ``_step`` call (TorchRL's subclass contract, with partial resets
 through ``"_reset"``), so :class:`FastCollector` drives that contract
 directly: one ``_step`` and one plain-tensor policy call (:class:`UPNSampler`)

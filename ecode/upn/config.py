@@ -30,8 +30,7 @@ class PPOConfig:
     ``eval_episodes`` deterministic episodes after training, counted in the
     trial's steps. ``"train"`` overrates policies whose episodes sometimes reach
     the time limit: sub-envs reset together, so those episodes end together, and
-    a trial that ends soon after is scored mostly by them
-    (``benchmarks/results/score_bias.md``).
+    a trial that ends soon after is scored mostly by them.
 
     ``collector`` picks how batches are gathered: ``"fast"``
     (:class:`~ecode.upn.collector.FastCollector`, on the env's own batched
@@ -43,42 +42,33 @@ class PPOConfig:
     through ``torch.compile`` as one graph (Adam's fused step stays eager),
     once per policy: worth it for the shared UPN, costly with per-design
     policies (each new policy compiles anew); ``"auto"`` compiles for the
-    shared UPN only. Measured in ``benchmarks/results/compile_update.md``;
-    nothing gained on CartPole's 2048-sample minibatches.
+    shared UPN only.
 
     ``overlap=True`` collects each next batch in a second process while this
     one runs the update (:class:`~ecode.upn.overlap.CollectorProcess`), one
     update behind the learner (PPO's ratio against the logged log-probs
-    corrects for it). Speed and returns: ``benchmarks/results/hopper_overlap_10seeds.md``
-    (final returns lower than sequential PPO's on Hopper, not significantly over
-    10 seeds; decoupled PPO did not recover them: ``hopper_overlap_decoupled.md``).
-    Needs the fast collector. ``overlap_refresh=True`` (with ``overlap``)
-    hands the collector the running update's weights after each epoch, each
-    due at a rollout step fixed in advance: batch ``j+1``'s later steps act
-    with weights up to ``(E-1)/E`` of update ``j`` newer, half an update's lag
-    on average instead of one; the collector waits for a refresh not yet made.
-    Over 10 Hopper ECoDe seeds it scored what sequential PPO did, above plain
-    overlap (p = 0.045), and run back to back it took no longer than plain
-    overlap (``benchmarks/results/hopper_overlap_refresh.md``). Hopper's and
-    Walker2d's Hydra defaults turn both on; ``PPOConfig``'s stay off.
+    corrects for it), so that collection and update share two cores. Needs the
+    fast collector. ``overlap_refresh=True`` (with ``overlap``) hands the
+    collector the running update's weights after each epoch, each due at a
+    rollout step fixed in advance: batch ``j+1``'s later steps act with weights
+    up to ``(E-1)/E`` of update ``j`` newer, half an update's lag on average
+    instead of one; the collector waits for a refresh not yet made.
 
     ``stagger`` is the fraction of each design's sub-envs whose first episode
     is cut short (truncated, so GAE bootstraps it) at a random age, uniform in
     ``[1, time limit)``, drawn from torch's generator as the trial starts. The
     sub-envs of a trial otherwise reset together, so in a trial of about one
     episode per sub-env no batch after the first holds an episode's first
-    steps, and the policy can forget how to start: on Hopper, policies that
-    stood for the whole trial fell within 300 steps from a reset afterwards
-    (``benchmarks/results/stagger_probe/``). A cut episode is never scored.
-    Over 10 Hopper ECoDe seeds, ``0.5`` raised the final return of sequential
-    PPO from 1665.6 to 2390.8 (p = 0.07, ``hopper_stagger_sequential.md``) and
-    of ``overlap=True`` from 1404.4 to 1665.5 (``hopper_stagger_10seeds.md``).
-    Needs the fast collector.
+    steps, and the policy can forget how to start. A cut episode is never
+    scored. Needs the fast collector.
 
     ``init_scale`` is the continuous policy's initial action noise: the
-    TanhNormal's scale (std before the tanh) that an untrained network outputs.
-    It sets the bias of the scale's softplus, so it is part of the network
-    (a saved policy needs the same value to act the same).
+    scale (std, before the tanh for ``distribution="tanh_normal"``) that an
+    untrained network outputs. It is part of the network (a saved policy needs
+    the same value to act the same). ``independent_scale``, ``distribution`` and
+    ``orthogonal_init`` choose the policy's form (:func:`~ecode.upn.make_upn`).
+
+    The docs' performance page gives the measurements behind each env's defaults.
 
     Examples:
         >>> cfg = PPOConfig(num_envs=8, frames_per_batch=256)

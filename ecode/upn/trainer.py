@@ -121,9 +121,8 @@ class PPOTrainer:
         if torch.get_num_threads() > 1:
             warnings.warn(
                 f"torch uses {torch.get_num_threads()} intra-op threads: the UPN's small MLPs gain little "
-                "from more than one, and on a busy 2-core machine two ran PPO 36-47x slower (ecode's "
-                "benchmarks/results/torch_threads*.md); call torch.set_num_threads(1) first, as "
-                "python -m ecode.train does by default (torch_threads=1)",
+                "from more than one, and threads that wait for busy cores slow PPO down many times over; "
+                "call torch.set_num_threads(1) first, as python -m ecode.train does by default (torch_threads=1)",
                 stacklevel=2,
             )
         self.env_fn = env_fn

@@ -1,5 +1,6 @@
-# PPO settings for cartpole: the classic-control defaults, with two epochs per batch.
+# PPO settings for cartpole: the classic-control defaults, with two epochs per batch (CartPole's large batches
+# learn as much from two as from four).
 defaults:
   - default
   - _self_
-epochs: 2   # learns what 4 did at the paper budget in about half the time (benchmarks/results/cartpole_settings.md)
+epochs: 2

@@ -1,9 +1,7 @@
-# PPO settings for hopper.
+# PPO settings for hopper. The docs' performance page gives the measurements behind them.
 defaults:
   - mujoco
   - _self_
-stagger: 0.5   # cut half the sub-envs' first episodes at random ages: ECoDe final return 2390.8 against 1665.6 over 10 seeds (benchmarks/results/hopper_stagger_sequential.md); other envs not yet shown to gain
-# collect in a second process, refreshed epoch by epoch: ECoDe final return 2571.0 against sequential's 2390.8 over
-# 10 seeds; seed 7 back to back: 4.0-4.2 min against 4.9 (benchmarks/results/hopper_overlap_refresh.md); other envs not yet measured enough
-overlap: true
-overlap_refresh: true
+stagger: 0.5           # cut half the sub-envs' first episodes at random ages, so that resets spread over the trial
+overlap: true          # collect the next batch in a second process while this one updates
+overlap_refresh: true  # ... taking the running update's weights epoch by epoch (half an update stale on average)

@@ -1,9 +1,6 @@
-# PPO settings for humanoid.
+# PPO settings for humanoid. The docs' performance page gives the measurements behind them.
 defaults:
   - mujoco
   - _self_
-init_scale: 0.3   # less initial action noise learned faster (benchmarks/results/humanoid_init_scale.md)
-# collect in a second process (one update stale; the refresh is not yet shown to help Humanoid:
-# benchmarks/results/humanoid_overlap_refresh.md): seeds 0 and 1 scored 6088.8 and 2099.8 against sequential's 939.6
-# and 740.8 (benchmarks/results/humanoid_overlap.md); every Humanoid result in humanoid_ecode.md ran with it
-overlap: true
+init_scale: 0.3   # less initial action noise: a 17-joint body falls at once under noise of scale 1
+overlap: true     # collect the next batch in a second process while this one updates (one update stale)

@@ -1,8 +1,9 @@
-# PPO settings shared by the MuJoCo locomotion envs (continuous actions, TanhNormal policy).
+# PPO settings shared by the MuJoCo locomotion envs (continuous actions). The docs' performance page gives the
+# measurements behind them.
 defaults:
   - default
   - _self_
-num_envs: 64                   # sub-envs per design (fewer for short trials); 16 learned the same (benchmarks/results/ppo_settings.md)
+num_envs: 64                   # sub-envs per design (fewer for short trials, so that episodes can finish)
 frames_per_batch: 2048
 min_steps_per_env: null        # = the env's 1000-step episode limit
 epochs: 10
@@ -11,4 +12,4 @@ lr: 3.0e-4
 entropy_coeff: 0.0
 normalize_observations: true   # running mean/std inside the UPN, saved with it
 reward_scale: 0.1              # PPO learns from reward * 0.1; scores and returns stay in env units
-compile: auto                  # torch.compile loss+backward+clip for the shared UPN: 1.51x PPO on Hopper (benchmarks/results/compile_update.md)
+compile: auto                  # torch.compile loss+backward+clip for the shared UPN, which compiles once per run

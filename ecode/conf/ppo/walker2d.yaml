@@ -1,8 +1,6 @@
-# PPO settings for walker2d.
+# PPO settings for walker2d. The docs' performance page gives the measurements behind them.
 defaults:
   - mujoco
   - _self_
-# collect in a second process, refreshed epoch by epoch: ECoDe final return 4124.5 against sequential's 4017.7 over
-# 3 seeds, 281.8 s of search against 383.4 alone (benchmarks/results/walker2d_refresh_vs_sequential.md)
-overlap: true
-overlap_refresh: true
+overlap: true          # collect the next batch in a second process while this one updates
+overlap_refresh: true  # ... taking the running update's weights epoch by epoch (half an update stale on average)

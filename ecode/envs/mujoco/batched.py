@@ -16,12 +16,8 @@ With ``nthread > 1`` a persistent thread pool steps the sub-envs at once
 taken until none is left, so a thread the OS holds back (another process on
 its core, as the PPO update is with ``ppo.overlap=true``) leaves its work to
 the others instead of making the step wait on a fixed share. Which thread
-steps a sub-env changes no number. Drawn this way, the collector alone is
-8-21% faster on Walker2d, Ant and Humanoid than with fixed halves; whole
-overlapped runs are not, as the update then gets less CPU
-(``benchmarks/results/physics_thread_sharing.md``). Threads pay when cores
-are free and cost when other processes keep them busy
-(``benchmarks/results/mujoco_backends.md``).
+steps a sub-env changes no number. Threads pay when cores are free and cost
+when other processes keep them busy.
 
 Why ``mj_step`` on one ``MjData`` per sub-env, not ``mujoco.rollout`` or
 ``mujoco.batch.Batch``: gymnasium runs ``mj_rnePostConstraint`` after the
@@ -441,9 +437,8 @@ class BatchedMujocoEnv(MujocoEnvBase):
 
     Keyword Args:
         nthread (int): threads that step the sub-envs (the caller's included),
-            each a contiguous share of them. Defaults to 1. 2 on 2 free cores
-            stepped 1.4x to 1.9x faster; with the cores busy with other work,
-            more threads are slower. Results do not depend on it.
+            each taking the next sub-env not yet stepped. Defaults to 1. More
+            threads pay on free cores and cost on busy ones. Results do not depend on it.
         seed, device, max_episode_steps, check_physics, explode_at_step, **gym_kwargs:
             as :class:`~ecode.envs.MujocoDesignEnv`.
 

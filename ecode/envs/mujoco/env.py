@@ -21,9 +21,9 @@ class MujocoDesignEnv(MujocoEnvBase):
     :func:`~ecode.envs.mujoco.morph_design`): observations, rewards,
     termination and reset noise are gymnasium's. The robot spawns on the
     floor and the ``healthy_z_range`` is scaled with the design's standing
-    height. Sub-envs are stepped in a loop in this process (measured faster
-    than ``SerialEnv``/``ParallelEnv``/``SyncVectorEnv`` of ``GymWrapper``:
-    ``benchmarks/results/mujoco_batching.md``). Sub-envs with equal designs
+    height. Sub-envs are stepped in a loop in this process (faster than
+    ``SerialEnv``/``ParallelEnv``/``SyncVectorEnv`` of ``GymWrapper``, which add
+    a process or a wrapper per sub-env). Sub-envs with equal designs
     share one compiled model. This is the reference backend
     (``make_env(name, backend="gymnasium")``);
     :class:`~ecode.envs.mujoco.BatchedMujocoEnv` (``backend="batched"``)

@@ -2,7 +2,7 @@
 #   python -m ecode.train -m hydra/launcher=slurm hydra.launcher.partition=<partition> \
 #       env=hopper scheduler=random_search,hyperband,ecode seed=range(0,10)
 # A job that Slurm kills or preempts resumes from its checkpoint when the same sweep runs again
-# (same hydra.sweep.dir). hydra/launcher=submitit_local runs the same jobs on this machine.
+# (same hydra.sweep.dir). hydra/launcher=submitit_local runs the same jobs locally.
 defaults:
   - submitit_slurm
 timeout_min: 600

@@ -7,7 +7,7 @@ VENV ?= .venv
 # torch first, pinned: a plain `torch` requirement would pull a multi-GB CUDA build.
 TORCH_SPEC ?= torch==2.13.0
 ARGS ?=
-PYTEST_ARGS ?=
+PYTEST_ARGS ?= -n auto  # pytest-xdist: one worker per core
 
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.ecode-installed

@@ -1,6 +1,6 @@
 # `make run`  — set up a fresh machine (venv, CPU torch, ecode) and run the default search
 #               (CartPole, ECoDe, paper budget). Pass Hydra overrides with ARGS="env=acrobot seed=1".
-# `make test` — set up the same environment, check lint and format (ruff), and run the test suite.
+# `make test` — set up the same environment, check lint and format (ruff), build the docs, run the test suite.
 # `make lint`  — fix what ruff can fix and format the code.
 PYTHON ?= python3
 VENV ?= .venv
@@ -30,6 +30,7 @@ run: $(STAMP)
 test: $(STAMP)
 	$(PY) -m ruff check .
 	$(PY) -m ruff format --check .
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --quiet --site-dir site
 	$(PY) -m pytest -q $(PYTEST_ARGS)
 
 lint: $(STAMP)
@@ -40,4 +41,4 @@ benchmark: $(STAMP)
 	$(PY) benchmarks/classic_control.py
 
 clean:
-	rm -rf $(VENV) runs multirun outputs .pytest_cache
+	rm -rf $(VENV) runs multirun outputs .pytest_cache site

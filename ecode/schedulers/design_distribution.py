@@ -84,7 +84,13 @@ def _advantages(scores: np.ndarray) -> np.ndarray | None:
     return (scores - scores.mean()) / std
 
 
-def _gaussian_log_prob(u: np.ndarray, mean: np.ndarray, log_std: np.ndarray) -> np.ndarray:
+def gaussian_log_prob(u: np.ndarray, mean: np.ndarray, log_std: np.ndarray) -> np.ndarray:
+    """Log-density of ``u`` (``[..., dim]``) under a diagonal Gaussian of ``mean`` and ``log_std``, summed over dims.
+
+    Examples:
+        >>> round(float(gaussian_log_prob(np.zeros(1), np.zeros(1), np.zeros(1))), 4)
+        -0.9189
+    """
     z = (u - mean) / np.exp(log_std)
     return -0.5 * (z * z).sum(-1) - log_std.sum(-1) - 0.5 * u.shape[-1] * math.log(2 * math.pi)
 
@@ -413,11 +419,11 @@ class Transform2ActDesign(DesignDistributionSearch):
 
     def _learn(self, draws, advantages: np.ndarray, scores: np.ndarray) -> None:
         u = np.stack([d for d, _ in draws])
-        old = _gaussian_log_prob(u, self._mean, self._log_std)
+        old = gaussian_log_prob(u, self._mean, self._log_std)
         params = {"mean": self._mean, "log_std": self._log_std}
         eps = self.clip_epsilon
         for _ in range(self.ppo_epochs):
-            ratio = np.exp(_gaussian_log_prob(u, params["mean"], params["log_std"]) - old)
+            ratio = np.exp(gaussian_log_prob(u, params["mean"], params["log_std"]) - old)
             # the clipped term has no gradient where it is the smaller one
             live = np.where(advantages >= 0, ratio < 1 + eps, ratio > 1 - eps)
             weight = (live * ratio * advantages)[:, None] / len(u)  # d(ρA)/dθ = ρA ∇ log π

@@ -88,9 +88,9 @@ def test_thread_pool_matches_gymnasium_backend(name):
 def test_threads_share_out_each_sub_env_once():
     from concurrent.futures import ThreadPoolExecutor
 
-    from ecode.envs.mujoco.batched import _SharedIds
+    from ecode.envs.mujoco.batched import SharedIds
 
-    ids = _SharedIds(20_000)
+    ids = SharedIds(20_000)
     with ThreadPoolExecutor(4) as pool:
         parts = list(pool.map(list, [ids] * 4))
     drawn = sorted(i for part in parts for i in part)

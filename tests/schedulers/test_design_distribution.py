@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ecode.schedulers import NLimb, Transform2ActDesign
-from ecode.schedulers.design_distribution import _gaussian_log_prob
+from ecode.schedulers.design_distribution import gaussian_log_prob
 from tests.schedulers._helpers import SPACE, run, score_of
 
 KINDS = (NLimb, Transform2ActDesign)
@@ -111,7 +111,7 @@ def test_transform2act_steps_raise_ppo_clipped_surrogate():
         adv = (scores - scores.mean()) / scores.std()
 
         def surrogate(mean, log_std):
-            ratio = np.exp(_gaussian_log_prob(u, mean, log_std) - _gaussian_log_prob(u, old_mean, old_log_std))
+            ratio = np.exp(gaussian_log_prob(u, mean, log_std) - gaussian_log_prob(u, old_mean, old_log_std))
             return np.minimum(ratio * adv, np.clip(ratio, 0.8, 1.2) * adv).mean()
 
         assert surrogate(search._mean, search._log_std) > surrogate(old_mean, old_log_std) + 0.05

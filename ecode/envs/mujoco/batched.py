@@ -50,7 +50,7 @@ __all__ = ["BatchedMujocoEnv", "supported_gym_classes"]
 _ALL = slice(None)
 
 
-class _SharedIds:
+class SharedIds:
     """The sub-env indices ``0 .. n - 1``, each handed out once to whichever thread asks next."""
 
     def __init__(self, n: int):
@@ -596,7 +596,7 @@ class BatchedMujocoEnv(MujocoEnvBase):
             self._simulate(range(self.num_envs), action)
             return
         # the caller and the pool's threads draw sub-envs from one shared iterator: whoever runs takes the next
-        ids = _SharedIds(self.num_envs)
+        ids = SharedIds(self.num_envs)
         futures = [self._pool.submit(self._simulate, ids, action) for _ in range(self.nthread - 1)]
         self._simulate(ids, action)
         for future in futures:

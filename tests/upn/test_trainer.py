@@ -309,6 +309,7 @@ def test_init_scale_reaches_the_policy_and_bad_values_are_rejected():
 
 
 def test_stagger_cuts_the_last_sub_envs_first_episodes_and_scores_without_them(monkeypatch):
+    torch.manual_seed(0)  # the cuts come from torch's generator: the same ones whichever tests ran before
     seen, drawn = [], []
     update, first_cuts = PPOPolicy.update, PPOTrainer.first_cuts
     monkeypatch.setattr(

@@ -7,7 +7,7 @@ VENV ?= .venv
 # torch first, pinned: a plain `torch` requirement would pull a multi-GB CUDA build.
 TORCH_SPEC ?= torch==2.13.0
 ARGS ?=
-PYTEST_ARGS ?= -n auto  # pytest-xdist: one worker per core
+PYTEST_ARGS ?= -n auto --dist worksteal  # pytest-xdist: one worker per core; idle workers take queued tests
 
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.ecode-installed

@@ -128,6 +128,8 @@ def run_dir_suffix(override_dirname: str) -> str:
 
 
 OmegaConf.register_new_resolver("ecode_suffix", run_dir_suffix, replace=True)
+# hydra.job.config.override_dirname.exclude_keys: the keys a run directory does not name
+OmegaConf.register_new_resolver("ecode_settings_excluded", lambda: list(SETTINGS_EXCLUDED), replace=True)
 # hydra.run.dir: the resume= directory when one is given, else the default run directory
 OmegaConf.register_new_resolver("ecode_run_dir", lambda resume, default: resume or default, replace=True)
 
@@ -177,4 +179,4 @@ def check_overrides(overrides: list[str] | tuple[str, ...]) -> None:
         cfg = compose([o for o in overrides if not o.lstrip("+~").startswith("hydra")])
     except Exception as error:  # noqa: BLE001 - Hydra and OmegaConf raise several types; each becomes one line
         raise ValueError(config_error(error)) from error
-    PPOConfig(**OmegaConf.to_container(cfg.ppo, resolve=True))
+    PPOConfig.from_config(cfg.ppo)

@@ -86,7 +86,7 @@ def build(cfg: DictConfig):
         raise ValueError(f"scheduler.search: {cause}") from error
     trainer = PPOTrainer(
         env_fn,
-        PPOConfig(**OmegaConf.to_container(cfg.ppo, resolve=True)),
+        PPOConfig.from_config(cfg.ppo),
         policy_mode=cfg.scheduler.policy_mode,
         seed=cfg.seed,
     )

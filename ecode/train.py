@@ -17,11 +17,10 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from ecode.checkpoint import load_checkpoint
-from ecode.config import check_overrides  # importing it registers the schema and the run directory resolvers
+from ecode.config import CONF, check_overrides  # importing it registers the schema and the run directory resolvers
 from ecode.runner import CHECKPOINT, run
 
 log = logging.getLogger("ecode")
-CONF = Path(__file__).parent / "conf"
 GROUPS = ("env", "scheduler", "ppo")
 
 

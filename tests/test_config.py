@@ -17,7 +17,7 @@ SCHEDULERS = group_choices("scheduler")
 @pytest.mark.parametrize("scheduler", SCHEDULERS)
 def test_every_env_and_scheduler_composes_and_python_gets_the_same_ppo_settings(env, scheduler):
     cfg = compose([f"env={env}", f"scheduler={scheduler}"])
-    assert PPOConfig(**OmegaConf.to_container(cfg.ppo, resolve=True)) == PPOConfig.for_env(env)
+    assert PPOConfig.from_config(cfg.ppo) == PPOConfig.for_env(env)
     assert cfg.budget.total_steps == cfg.env.budget_steps
 
 

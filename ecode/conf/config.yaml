@@ -17,8 +17,7 @@ hydra:
     chdir: false
     config:
       override_dirname:  # a run's directory names its other overrides, so runs of other settings never share one
-        exclude_keys: [env, scheduler, seed, resume, progress, logger, render, env.nthread, torch_threads,
-                       hydra/launcher]
+        exclude_keys: ${ecode_settings_excluded:}  # ecode.config.SETTINGS_EXCLUDED
   run:
     # one directory per (env, scheduler, seed, other settings): running the same command again resumes it
     dir: ${ecode_run_dir:${resume},runs/${env.name}/${scheduler.name}/seed${seed}${ecode_suffix:${hydra.job.override_dirname}}}

@@ -164,6 +164,13 @@ class PPOConfig:
         return asdict(self)
 
     @classmethod
+    def from_config(cls, node) -> PPOConfig:
+        """The settings of a composed config's ``ppo`` node (an OmegaConf ``DictConfig``), interpolations resolved."""
+        from omegaconf import OmegaConf
+
+        return cls(**OmegaConf.to_container(node, resolve=True))
+
+    @classmethod
     def for_env(cls, env: str, overrides: list[str] | tuple[str, ...] = ()) -> PPOConfig:
         """The PPO settings that ``python -m ecode.train env=<env> <overrides>`` runs with.
 
@@ -171,11 +178,9 @@ class PPOConfig:
             >>> PPOConfig.for_env("hopper").overlap, PPOConfig.for_env("cartpole").epochs
             (True, 2)
         """
-        from omegaconf import OmegaConf
-
         from ecode.config import compose  # the config package imports this module
 
-        return cls(**OmegaConf.to_container(compose([f"env={env}", *overrides]).ppo, resolve=True))
+        return cls.from_config(compose([f"env={env}", *overrides]).ppo)
 
     def network_kwargs(self) -> dict:
         """The keyword arguments of :func:`~ecode.upn.make_upn` that these settings fix (a saved policy needs

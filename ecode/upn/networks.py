@@ -82,7 +82,7 @@ class UPNSampler:
         prob = actor.module[-1]
         self.distribution_class, self.distribution_kwargs = prob.distribution_class, prob.distribution_kwargs
         #: whether samples may leave the action box (``distribution="normal"``), so the env needs them clipped
-        self.unbounded = self.distribution_class in UNBOUNDED_DISTRIBUTIONS
+        self.unbounded = samples_leave_box(actor)
 
     def __call__(self, *inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         out = self.trunk(*inputs)
@@ -93,6 +93,12 @@ class UPNSampler:
             dist = self.distribution_class(loc=loc, scale=scale, **self.distribution_kwargs)
         action = dist.rsample() if dist.has_rsample else dist.sample()
         return action, dist.log_prob(action)
+
+
+def samples_leave_box(actor: nn.Module) -> bool:
+    """Whether a UPN actor's actions may leave the action box (``distribution="normal"``): the env then gets them
+    clipped, while PPO learns from the sample."""
+    return actor.module[-1].distribution_class in UNBOUNDED_DISTRIBUTIONS
 
 
 def action_box(action_spec: TensorSpec) -> tuple[torch.Tensor, torch.Tensor] | None:

@@ -27,7 +27,7 @@ from ecode.envs.conditioning import DesignConditioning
 from ecode.envs.failure import DesignFailure
 from ecode.upn.collector import fast_collectable
 from ecode.upn.config import POLICY_MODES, PPOConfig
-from ecode.upn.networks import UPNSampler, action_box, make_upn
+from ecode.upn.networks import action_box, make_upn, samples_leave_box
 from ecode.upn.overlap import CollectorProcess
 from ecode.upn.ppo import PPOPolicy
 from ecode.upn.scoring import Episode, EpisodeLog, score_trial
@@ -533,7 +533,7 @@ class PPOTrainer:
     def _evaluate(self, policy: PPOPolicy, design, episodes: int) -> tuple[list[float], int]:
         """Run one episode in each of ``episodes`` envs; returns (returns, steps used)."""
         env = self.make_env(design, episodes)
-        box = action_box(env.action_spec) if UPNSampler(policy.actor).unbounded else None
+        box = action_box(env.action_spec) if samples_leave_box(policy.actor) else None
         td = env.reset()
         total = torch.zeros(episodes)
         running = torch.ones(episodes, dtype=torch.bool)

@@ -5,11 +5,10 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 
+from ecode.config import compose
 from ecode.runner import run
 from ecode.upn import PPOTrainer
-from tests.cli import ROOT
 
 BASELINES = ("nlimb", "coadaptation", "transform2act")
 # CartPole, 64-frame PPO batches: rounds of 2 designs (nLimb, Transform2Act) or 5 trials (Coadaptation)
@@ -46,8 +45,7 @@ def _keep_torch_threads():
 
 
 def config(name: str, *extra: str):
-    with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
-        return compose("config", overrides=[f"scheduler={name}", *SMALL[name], *PPO, *extra])
+    return compose([f"scheduler={name}", *SMALL[name], *PPO, *extra])
 
 
 def outcome(run_dir: Path):

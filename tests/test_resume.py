@@ -12,12 +12,12 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 
 import ecode.checkpoint
 import ecode.runner
 from ecode.api import settings_dirname
 from ecode.checkpoint import CheckpointError, load_checkpoint
+from ecode.config import compose
 from ecode.runner import run
 from tests.cli import ROOT, cli
 
@@ -123,8 +123,7 @@ def test_resume_option_continues_a_run_with_its_own_config(reference, tmp_path):
 
 
 def _config():
-    with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
-        return compose("config", overrides=[*SEARCH, "logger="])
+    return compose([*SEARCH, "logger="])
 
 
 def test_a_failed_checkpoint_write_keeps_the_previous_checkpoint(reference, tmp_path, monkeypatch):
@@ -195,9 +194,8 @@ def test_a_run_resumes_with_another_physics_thread_count(tmp_path, caplog):
         "progress=false",
         "logger=",
     ]
-    with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
-        cfg = compose("config", overrides=[*overrides, "env.nthread=2"])
-        resumed = compose("config", overrides=[*overrides, "env.nthread=1"])
+    cfg = compose([*overrides, "env.nthread=2"])
+    resumed = compose([*overrides, "env.nthread=1"])
     reference = run(cfg, tmp_path / "reference")
     with pytest.raises(KeyboardInterrupt), _stop_after_trials(1):
         run(cfg, tmp_path / "run")

@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 
+from ecode.config import compose
 from tests.cli import ROOT, TINY, cli
 
 SUMMARY_KEYS = {
@@ -93,8 +93,7 @@ def test_budget_too_small_states_the_minimum(tmp_path):
 
 @pytest.mark.parametrize("env,stagger", [("cartpole", 0.0), ("hopper", 0.5), ("walker2d", 0.0), ("humanoid", 0.0)])
 def test_hopper_staggers_its_sub_envs_first_episodes_by_default(env, stagger):
-    with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
-        assert compose("config", overrides=[f"env={env}"]).ppo.stagger == stagger
+    assert compose([f"env={env}"]).ppo.stagger == stagger
 
 
 @pytest.mark.parametrize(
@@ -108,8 +107,7 @@ def test_hopper_staggers_its_sub_envs_first_episodes_by_default(env, stagger):
     ],
 )
 def test_hopper_walker2d_and_humanoid_overlap_collection_by_default(env, overlap, refresh):
-    with initialize_config_dir(config_dir=str(ROOT / "ecode" / "conf"), version_base=None):
-        ppo = compose("config", overrides=[f"env={env}"]).ppo
+    ppo = compose([f"env={env}"]).ppo
     assert (ppo.overlap, ppo.overlap_refresh) == (overlap, refresh)
 
 

@@ -51,6 +51,7 @@ SETTINGS_EXCLUDED = (
     "progress",
     "logger",
     "render",
+    "checkpoint_interval_s",
     "env.nthread",
     "torch_threads",
     "hydra/launcher",
@@ -101,6 +102,9 @@ class RunConfig:
     logger: Optional[str] = "csv"  # TorchRL logger for per-trial metrics: csv | tensorboard | wandb | mlflow | ""
     render: bool = False  # at the end, record the best design under its policy (best_design.gif, designs.png)
     resume: Optional[str] = None  # a run directory to continue (default: the run's own, if it holds a checkpoint)
+    #: seconds of training between checkpoints inside a trial group (0: after every PPO iteration); a kill
+    #: loses at most this much work, and each checkpoint writes the group's env state and policy
+    checkpoint_interval_s: float = 60.0
 
 
 ConfigStore.instance().store(name="ecode_schema", node=RunConfig)

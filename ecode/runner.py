@@ -10,7 +10,8 @@ the best design and writes the run's results:
 * ``best_design.xml`` — for MuJoCo robots, the best design's compiled model (MJCF);
 * ``policy.pt`` — the final policy bank (trainer state);
 * ``best_policy.pt`` — the policy weights as they were when the best trial ended;
-* ``checkpoint.pt`` — the search state after the last completed trial (resume from it);
+* ``checkpoint.pt`` — the search state after the last completed trial, and the progress of the trials
+  running then, at most ``checkpoint_interval_s`` old (resume from it);
 * ``logs/`` — per-trial metrics through a TorchRL logger (CSV by default).
 """
 
@@ -139,7 +140,7 @@ def _finite(x: float) -> float | None:
 
 
 #: config keys that do not change a run's results (a resumed run may differ in them)
-VOLATILE_KEYS = ("progress", "logger", "resume", "render")
+VOLATILE_KEYS = ("progress", "logger", "resume", "render", "checkpoint_interval_s")
 #: recorded config keys that change a run's speed, never its numbers: a resumed run may differ in them
 SPEED_KEYS = ("env.nthread",)
 
@@ -170,6 +171,8 @@ class SearchState:
     journal: list[dict] = field(default_factory=list)
     best_weights: dict | None = None
     settings: str = ""  # the run's non-default overrides, as its directory names them
+    #: where the checkpoint left the trial group it was taken in (PPO iterations and env steps done), if it was
+    rung_progress: dict | None = None
 
 
 def resume_search(ckpt_path: Path, config: dict, scheduler, trainer, settings: str = "") -> SearchState:
@@ -198,7 +201,22 @@ def resume_search(ckpt_path: Path, config: dict, scheduler, trainer, settings: s
     set_rng_state(saved["rng"])
     state = SearchState(Ledger(**saved["ledger"]), saved["journal"], saved["best_weights"], saved.get("settings", ""))
     log.info("resuming %s after %d trials (%d env steps)", run_dir, state.ledger.n_trials, state.ledger.env_steps)
+    if "rung" in saved:  # checkpointed inside a trial group: the group goes on from there
+        rung = saved["rung"]
+        trainer.resume_group(rung["trainer"])
+        state.rung_progress = {"ppo_iterations": rung["ppo_iterations"], "frames": rung["frames"]}
+        state.rung_progress["elapsed_s"] = rung["trainer"]["elapsed_s"]
+        log.info("the trials in progress go on after %d of their env steps", rung["frames"])
     return state
+
+
+def save_rung_progress(ckpt_path: Path, progress: dict, ppo_iterations: int, frames: int) -> None:
+    """Adds a trial group's progress (:attr:`PPOTrainer.on_checkpoint`'s snapshot) to the checkpoint of the
+    search as it was when the group started, so that a resumed run asks for the same group and goes on from
+    there; the checkpoint at the group's end replaces it."""
+    saved = load_checkpoint(ckpt_path)
+    saved["rung"] = {"trainer": progress, "ppo_iterations": ppo_iterations, "frames": frames}
+    save_checkpoint(ckpt_path, saved)
 
 
 def save_search(ckpt_path: Path, config: dict, scheduler, trainer, state: SearchState) -> None:
@@ -353,6 +371,12 @@ class _Search:
         self.together = bool(cfg.concurrent_trials) and trainer.policy_mode == "shared"
         self.rung_frames = 0  # env steps of the running rung already shown on the bar
         trainer.on_iteration = self.count_iteration
+        trainer.on_checkpoint = self.save_progress
+        trainer.checkpoint_interval_s = float(cfg.checkpoint_interval_s)
+
+    def save_progress(self, progress: dict) -> None:
+        """Checkpoints the running trial group's progress (see :func:`save_rung_progress`)."""
+        save_rung_progress(self.run_dir / CHECKPOINT, progress, self.state.ledger.ppo_iterations, self.rung_frames)
 
     def count_iteration(self, metrics: dict[str, float]) -> None:
         """After each PPO iteration: log it, count it (each trial's span) and move the bar by its frames."""
@@ -371,6 +395,13 @@ class _Search:
         state, scheduler, trainer = self.state, self.scheduler, self.trainer
         tick, first_iteration = time.perf_counter(), state.ledger.ppo_iterations
         self.rung_frames = 0
+        if state.rung_progress is not None:  # resumed inside this group: count what it had done
+            state.ledger.ppo_iterations = state.rung_progress["ppo_iterations"]
+            self.rung_frames = state.rung_progress["frames"]
+            tick -= state.rung_progress["elapsed_s"]
+            if self.bar is not None:
+                self.bar.update(self.rung_frames)
+            state.rung_progress = None
         results = trainer.train_many(
             [t.design for t in trials], trials[0].resource * self.spu, [t.config_id for t in trials]
         )
@@ -422,9 +453,11 @@ def run(cfg: DictConfig, run_dir: str | Path, settings: str = "") -> dict:
 
     After every completed trial (every rung, when a rung's trials train
     together) the whole search state is checkpointed to
-    ``run_dir/checkpoint.pt``. If that file exists the run continues from it
-    (same config required) and ends as if it had never stopped; a trial cut off
-    by the stop is rerun from its start and its partial steps are not counted.
+    ``run_dir/checkpoint.pt``; inside a trial group, its progress is added
+    every ``checkpoint_interval_s`` seconds. If that file exists the run
+    continues from it (same config required) and ends as if it had never
+    stopped; the work since the last checkpoint is done again. Trials collected
+    with TorchRL's collector (``ppo.collector=torchrl``) checkpoint only at their end.
     """
     start = time.perf_counter()
     if cfg.final_policy not in FINAL_POLICIES:
@@ -435,6 +468,8 @@ def run(cfg: DictConfig, run_dir: str | Path, settings: str = "") -> dict:
     seed_everything(int(cfg.seed))
     space, scheduler, trainer, spu = build(cfg)
     state = resume_search(run_dir / CHECKPOINT, run_config(cfg), scheduler, trainer, settings)
+    if not (run_dir / CHECKPOINT).exists():  # the state the first trial group's progress checkpoints build on
+        save_search(run_dir / CHECKPOINT, run_config(cfg), scheduler, trainer, state)
     _Search(cfg, run_dir, space, scheduler, trainer, spu, state).run()
     trainer.close()  # ppo.overlap's collector process (the final evaluation runs here)
     final, final_error = final_evaluation(cfg, scheduler, trainer, state)

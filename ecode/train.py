@@ -18,7 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ecode.checkpoint import load_checkpoint
 from ecode.config import CONF, check_overrides  # importing it registers the schema and the run directory resolvers
-from ecode.runner import CHECKPOINT, run
+from ecode.runner import CHECKPOINT, VOLATILE_KEYS, run
 
 log = logging.getLogger("ecode")
 GROUPS = ("env", "scheduler", "ppo")
@@ -49,15 +49,16 @@ def check_group_overrides(argv: list[str]) -> None:
 def _adopt_resumed_config(cfg: DictConfig, run_dir: str) -> DictConfig:
     """With ``resume=<dir>`` and no other overrides, the run continues with its own config."""
     overrides = [
-        o for o in HydraConfig.get().overrides.task if not o.startswith(("resume=", "progress=", "logger=", "hydra."))
+        o
+        for o in HydraConfig.get().overrides.task
+        if not o.startswith(("hydra.", *(f"{key}=" for key in VOLATILE_KEYS)))
     ]
     checkpoint = Path(run_dir) / CHECKPOINT
     if overrides or not checkpoint.exists():
         return cfg
     saved = OmegaConf.create(load_checkpoint(checkpoint)["config"])
-    for key in ("progress", "logger"):
+    for key in VOLATILE_KEYS:  # how this command shows and checkpoints the run, not what it computes
         saved[key] = cfg[key]
-    saved["resume"] = cfg.resume
     OmegaConf.save(saved, Path(run_dir) / ".hydra" / "config.yaml")
     return saved
 

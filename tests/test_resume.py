@@ -130,14 +130,14 @@ def test_a_failed_checkpoint_write_keeps_the_previous_checkpoint(reference, tmp_
     cfg = _config()
     real_save, calls = torch.save, []
 
-    def full_disk_on_the_fourth_write(obj, f, *args, **kwargs):
+    def full_disk_on_the_fifth_write(obj, f, *args, **kwargs):
         calls.append(1)
-        if len(calls) == 4:
+        if len(calls) == 5:  # the run's start, then one after each trial: the fourth trial's
             f.write(b"partial")
             raise OSError(errno.ENOSPC, "No space left on device")
         return real_save(obj, f, *args, **kwargs)
 
-    monkeypatch.setattr(ecode.checkpoint.torch, "save", full_disk_on_the_fourth_write)
+    monkeypatch.setattr(ecode.checkpoint.torch, "save", full_disk_on_the_fifth_write)
     with pytest.raises(CheckpointError, match="No space left on device.*previous checkpoint is intact"):
         run(cfg, tmp_path, settings=SETTINGS)
     assert load_checkpoint(tmp_path / "checkpoint.pt")["ledger"]["n_trials"] == 3
@@ -220,3 +220,68 @@ def _stop_after_trials(n: int):
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(ecode.runner, "save_checkpoint", save_then_maybe_stop)
         yield
+
+
+# ECoDe on Hopper, collecting in its own process as Hopper does by default: the first rung trains two designs
+# together for 19 PPO iterations, then three for 6, then one for 19.
+LONG_RUNG = [
+    "env=hopper",
+    "scheduler=ecode",
+    "scheduler.search.max_resource=3",
+    "ppo.num_envs=4",
+    "ppo.frames_per_batch=256",
+    "ppo.min_steps_per_env=64",
+    "ppo.minibatch_size=128",
+    "ppo.epochs=1",
+    "ppo.compile=false",
+    "budget.total_steps=20000",
+    "final_eval_episodes=2",
+    "env.nthread=1",
+    "progress=false",
+    "logger=",
+]
+
+
+def group_progress(run_dir: Path) -> int | None:
+    """The env steps the checkpoint's trial group in progress had done, None when it holds none."""
+    try:
+        saved = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    except (FileNotFoundError, RuntimeError, EOFError):
+        return None
+    return saved["rung"]["frames"] if "rung" in saved else None
+
+
+def kill_inside_a_group(run_dir: Path, trials_done: int, frames: int) -> int:
+    """Starts the run and SIGKILLs it once ``trials_done`` trials are done and the group in progress has
+    checkpointed ``frames`` env steps; returns the checkpointed steps."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ecode.train", *LONG_RUNG, "checkpoint_interval_s=0", f"hydra.run.dir={run_dir}"],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline, seen = time.monotonic() + 300, []
+    while proc.poll() is None and time.monotonic() < deadline:
+        seen.append((completed_trials(run_dir), group_progress(run_dir)))
+        if seen[-1][0] == trials_done and seen[-1][1] is not None and seen[-1][1] >= frames:
+            break
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    kept = group_progress(run_dir)
+    assert completed_trials(run_dir) == trials_done and kept is not None, f"the kill missed the trial group: {seen}"
+    return kept
+
+
+def test_a_kill_inside_a_long_rung_loses_at_most_one_iteration_and_the_run_ends_the_same(tmp_path):
+    reference_dir = tmp_path / "uninterrupted"
+    out = cli(*LONG_RUNG, "checkpoint_interval_s=1000", f"hydra.run.dir={reference_dir}")  # no progress checkpoints
+    assert out.returncode == 0, out.stderr
+    run_dir = tmp_path / "killed"
+    # inside the first rung (two designs, 2 x 4 sub-envs x 32 steps an iteration), then inside the last one
+    kept = [kill_inside_a_group(run_dir, 0, frames=4 * 512), kill_inside_a_group(run_dir, 5, frames=3 * 256)]
+    assert kept[0] >= 4 * 512 and kept[1] >= 3 * 256
+    out = cli(*LONG_RUNG, "checkpoint_interval_s=0", f"hydra.run.dir={run_dir}")
+    assert out.returncode == 0, out.stderr
+    assert f"the trials in progress go on after {kept[1]} of their env steps" in out.stdout + out.stderr
+    assert outcome(run_dir) == outcome(reference_dir)

@@ -183,6 +183,33 @@ class DesignEnvBase(EnvBase):
             rng.manual_seed(int(seed))
         self.rng = rng
 
+    # ------------------------------------------------------------------ snapshots
+    def snapshot(self) -> dict:
+        """The sub-envs' states, step counts and random generator, for :meth:`restore` (a run checkpointed
+        inside a trial resumes from it)."""
+        return {
+            "design": self._design.clone(),
+            "state": self.state.clone(),
+            "step_count": self.step_count.clone(),
+            "generator": self.rng.get_state(),
+        }
+
+    def restore(self, snapshot: dict) -> None:
+        """Puts the sub-envs in the state :meth:`snapshot` recorded, so that they step on exactly as then.
+
+        Raises:
+            ValueError: the snapshot is of other designs or another number of sub-envs.
+        """
+        design = snapshot["design"]
+        if design.shape != self._design.shape or not torch.equal(design.to(self._design), self._design):
+            raise ValueError(
+                f"the snapshot is of {design.shape[0]} sub-envs of other designs: "
+                f"restore it into an env of the same {self.num_envs} designs"
+            )
+        self.state.copy_(snapshot["state"])
+        self.step_count.copy_(snapshot["step_count"])
+        self.rng.set_state(snapshot["generator"])
+
     # ------------------------------------------------------------------ reset / step
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         reset = None if tensordict is None else tensordict.get("_reset", None)

@@ -1,7 +1,7 @@
 """The collector process of :class:`ecode.upn.overlap.CollectorProcess`: ``python -m ecode.upn._collector_worker FD``.
 
 It serves requests on the socket ``FD``: open a trial (build its env and a
-:class:`~ecode.upn.FastCollector`), collect a batch with given weights and torch
+:class:`~ecode.upn.FastCollector`), snapshot or restore the collector, collect a batch with given weights and torch
 generator state (and, with ``ppo.overlap_refresh``, newer weights read from the
 socket at given rollout steps), close the trial, stop. Each reply is ``("ok", value)`` or
 ``("error", exception)``; the trainer raises the exception (a
@@ -47,6 +47,11 @@ def serve(conn: Connection) -> None:
                 check_fast_collectable(env, "ppo.overlap=true", "set ppo.overlap=false")
                 collector = FastCollector(env, actor, **collect_kwargs)
                 batches = iter(collector)
+            elif kind == "snapshot":
+                value = collector.snapshot()
+            elif kind == "restore":
+                collector.restore(args)
+                batches = iter(collector)  # from the restored state on
             elif kind == "collect":
                 weights, rng, refresh_steps = args
                 actor.load_state_dict(weights)

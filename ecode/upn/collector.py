@@ -128,60 +128,97 @@ class FastCollector:
         # an unbounded action distribution's samples are clipped to the action box for the env only (the batch
         # keeps the sample, whose log-prob PPO needs); a bounded one's are inside it already
         self.action_bounds = action_box(env.action_spec) if self.sampler.unbounded else None
+        self.batches = 0  # batches yielded so far
+        self._carry: dict | None = None  # what the next batch starts from (observations, returns so far, ...)
 
     def __iter__(self) -> Iterator[TensorDict]:
+        """The batches not yet yielded: all of them, or those after a :meth:`restore`d snapshot's."""
+        if self._carry is None:
+            first = self.env.reset()
+            n = self.env.batch_size[0]
+            self._carry = {
+                "observation": first["observation"],
+                "design": first["design"],
+                "episode_reward": torch.zeros(n, 1),
+                "first_open": torch.ones(n, 1, dtype=torch.bool),
+                "step": 0,
+            }
+        while self.batches < self.iterations:
+            batch = self._collect()
+            self.batches += 1
+            yield batch
+
+    def snapshot(self) -> dict:
+        """What the collector goes on from after its last batch: the batches yielded, the carried observations
+        and episode returns, and the env's own :meth:`~ecode.envs.mujoco.MujocoEnvBase.snapshot`.
+
+        A collector built with the same arguments on an env of the same designs continues from it after
+        :meth:`restore` exactly as this one would (with torch's generator in the same state).
+        """
+        if self._carry is None:
+            raise RuntimeError("FastCollector.snapshot: nothing collected yet")
+        carry = {key: value.clone() if isinstance(value, torch.Tensor) else value for key, value in self._carry.items()}
+        return {"batches": self.batches, "carry": carry, "env": self.base.snapshot()}
+
+    def restore(self, snapshot: dict) -> None:
+        """Continues from :meth:`snapshot`'s state: the next batch is the one after the snapshot's last."""
+        self.base.restore(snapshot["env"])
+        self._carry = dict(snapshot["carry"])
+        self.batches = int(snapshot["batches"])
+
+    def _collect(self) -> TensorDict:
+        """One batch from the carried state, which it leaves at the batch's end."""
         env, base, sample = self.env, self.base, self.sampler
         bounds = self.action_bounds
         n, steps = env.batch_size[0], self.rollout_length
-        first = env.reset()
-        obs, design = first["observation"], first["design"]
-        episode_reward = torch.zeros(n, 1)
-        cut, first_open, step = self.first_cut, torch.ones(n, 1, dtype=torch.bool), 0
+        carry = self._carry
+        obs, design, episode_reward = carry["observation"], carry["design"], carry["episode_reward"]
+        cut, first_open, step = self.first_cut, carry["first_open"], carry["step"]
         cut_steps = set() if cut is None else set(cut[cut > 0].tolist())  # the only steps that need a look
-        for _ in range(self.iterations):
-            buffers: dict = {}  # key -> [n, steps, ...], allocated at the first step
-            before_step = self.before_step
-            for t in range(steps):
-                if before_step is not None:
-                    before_step(t)
-                with torch.no_grad():
-                    action, log_prob = sample(obs, design)
-                env_action = action if bounds is None else action.clamp(*bounds)
-                out = base._step(TensorDict({"action": env_action}, batch_size=env.batch_size))
-                reward, done = out.get("reward"), out.get("done")
-                step += 1
-                if step in cut_steps:
-                    forced = first_open & (cut == step) & ~done
-                    if forced.any():
-                        done = done | forced
-                        out.set("done", done)
-                        out.set("truncated", out.get("truncated") | forced)
-                episode_reward = episode_reward + reward
-                row = {
-                    "observation": obs,
-                    "action": action,
-                    "action_log_prob": log_prob,
-                    "episode_reward": episode_reward,
-                    "next_observation": out.get("observation"),
-                    **{key: out.get(key) for key in _STEP_KEYS[1:]},
-                }
-                for key, value in row.items():
-                    buf = buffers.get(key)
-                    if buf is None:
-                        buf = buffers[key] = value.new_empty((n, steps, *value.shape[1:]))
-                    buf[:, t] = value
-                obs = row["next_observation"]
-                if done.any():
-                    if cut_steps:
-                        first_open &= ~done
-                    reset = base._reset(TensorDict({"_reset": done}, batch_size=env.batch_size))
-                    obs = torch.where(done, reset.get("observation"), obs)
-                    episode_reward = episode_reward.masked_fill(done, 0.0)
-            nxt = {key: buffers.pop(key) for key in _STEP_KEYS}
-            nxt["observation"] = nxt.pop("next_observation")
-            nxt["episode_reward"] = buffers.pop("episode_reward")
-            if self.reward_scale != 1.0:
-                nxt["reward"] = nxt["reward"] * self.reward_scale
-            nxt["design"] = designs = design.unsqueeze(1).expand(n, steps, *design.shape[1:])
-            flags = {key: torch.zeros(n, steps, 1, dtype=torch.bool) for key in ("done", "terminated", "truncated")}
-            yield TensorDict({**buffers, "design": designs, **flags, "next": nxt}, batch_size=[n, steps])
+        buffers: dict = {}  # key -> [n, steps, ...], allocated at the first step
+        before_step = self.before_step
+        for t in range(steps):
+            if before_step is not None:
+                before_step(t)
+            with torch.no_grad():
+                action, log_prob = sample(obs, design)
+            env_action = action if bounds is None else action.clamp(*bounds)
+            out = base._step(TensorDict({"action": env_action}, batch_size=env.batch_size))
+            reward, done = out.get("reward"), out.get("done")
+            step += 1
+            if step in cut_steps:
+                forced = first_open & (cut == step) & ~done
+                if forced.any():
+                    done = done | forced
+                    out.set("done", done)
+                    out.set("truncated", out.get("truncated") | forced)
+            episode_reward = episode_reward + reward
+            row = {
+                "observation": obs,
+                "action": action,
+                "action_log_prob": log_prob,
+                "episode_reward": episode_reward,
+                "next_observation": out.get("observation"),
+                **{key: out.get(key) for key in _STEP_KEYS[1:]},
+            }
+            for key, value in row.items():
+                buf = buffers.get(key)
+                if buf is None:
+                    buf = buffers[key] = value.new_empty((n, steps, *value.shape[1:]))
+                buf[:, t] = value
+            obs = row["next_observation"]
+            if done.any():
+                if cut_steps:
+                    first_open = first_open & ~done
+                reset = base._reset(TensorDict({"_reset": done}, batch_size=env.batch_size))
+                obs = torch.where(done, reset.get("observation"), obs)
+                episode_reward = episode_reward.masked_fill(done, 0.0)
+        carry.update(observation=obs, episode_reward=episode_reward, first_open=first_open, step=step)
+        nxt = {key: buffers.pop(key) for key in _STEP_KEYS}
+        nxt["observation"] = nxt.pop("next_observation")
+        nxt["episode_reward"] = buffers.pop("episode_reward")
+        if self.reward_scale != 1.0:
+            nxt["reward"] = nxt["reward"] * self.reward_scale
+        nxt["design"] = designs = design.unsqueeze(1).expand(n, steps, *design.shape[1:])
+        flags = {key: torch.zeros(n, steps, 1, dtype=torch.bool) for key in ("done", "terminated", "truncated")}
+        return TensorDict({**buffers, "design": designs, **flags, "next": nxt}, batch_size=[n, steps])

@@ -151,6 +151,16 @@ class CollectorProcess:
             ) from None
         self.result()
 
+    def snapshot(self) -> dict:
+        """The worker's :meth:`~ecode.upn.FastCollector.snapshot` (no batch may be pending)."""
+        self._send("snapshot")
+        return self.result()
+
+    def restore(self, snapshot: dict) -> None:
+        """Continues the worker's trial from :meth:`snapshot`'s state (see :meth:`~ecode.upn.FastCollector.restore`)."""
+        self._send("restore", snapshot)
+        self.result()
+
     def submit(self, weights: dict, rng: torch.Tensor, refresh_steps: Sequence[int] = ()) -> None:
         """Starts collecting the next batch with the actor's ``weights``, from torch generator state ``rng``.
 

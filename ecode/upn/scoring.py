@@ -150,7 +150,7 @@ class EpisodeLog:
         self.episodes: list[list[Episode]] = [[] for _ in range(k)]
         self._starts = [[0] * num_envs for _ in range(k)]  # the step each sub-env's running episode started at
         self.batches = 0
-        self.last_batch: TensorDictBase | None = None
+        self.last_returns: list[list[float]] | None = None  # returns so far at the last batch's end, by design
 
     def record(self, data: TensorDictBase) -> list[float]:
         """Adds the episodes that ended in ``data`` (``[k * num_envs, rollout_length]``); returns their returns,
@@ -164,9 +164,24 @@ class EpisodeLog:
             self.episodes[j].extend(episodes)
             finished.extend(r for _, r in episodes)
         self.batches += 1
-        self.last_batch = groups
+        self.last_returns = [running_returns(groups[j]) for j in range(self.k)]
         return finished
 
     def running(self, j: int) -> list[float]:
         """Returns so far of design ``j``'s episodes running at the end of the last batch."""
-        return [] if self.last_batch is None else running_returns(self.last_batch[j])
+        return [] if self.last_returns is None else list(self.last_returns[j])
+
+    def state_dict(self) -> dict:
+        """What the log holds after its batches (a trial checkpointed in its course resumes with it)."""
+        return {
+            "episodes": [list(e) for e in self.episodes],
+            "starts": [list(s) for s in self._starts],
+            "batches": self.batches,
+            "last_returns": self.last_returns,
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.episodes = [list(e) for e in state["episodes"]]
+        self._starts = [list(s) for s in state["starts"]]
+        self.batches = int(state["batches"])
+        self.last_returns = state["last_returns"]

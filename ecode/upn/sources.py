@@ -11,6 +11,9 @@ the next batch before the update runs:
   ``j+1`` while batch ``j``'s update runs here (``ppo.overlap``).
 
 Every source is closed with :meth:`BatchSource.close`, also after a failure.
+Between batches, :meth:`BatchSource.snapshot` records where a source stands, and
+:meth:`BatchSource.restore` makes a new source of the same trial group go on from
+there, so that a run checkpointed inside a trial resumes exactly.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import functools
 from collections.abc import Callable, Iterator
 
 import torch
-from tensordict import TensorDictBase
+from tensordict import TensorDict, TensorDictBase
 from torchrl.collectors import Collector
 
 from ecode.upn.collector import FastCollector
@@ -40,6 +43,15 @@ class BatchSource:
 
     def close(self) -> None:
         raise NotImplementedError
+
+    def snapshot(self) -> dict | None:
+        """Where the source stands after the batches it yielded (their updates run), or None when it cannot
+        say: then the trial group is checkpointed only when it ends."""
+        return None
+
+    def restore(self, snapshot: dict) -> None:
+        """Goes on from :meth:`snapshot`'s state: iterating yields the batches after it."""
+        raise NotImplementedError(f"{type(self).__name__} cannot restore a snapshot")
 
 
 class InProcessSource(BatchSource):
@@ -66,6 +78,12 @@ class InProcessSource(BatchSource):
     def __iter__(self) -> Iterator[tuple[TensorDictBase, Update]]:
         for data in self.collector:
             yield data, functools.partial(self.policy.update, data)
+
+    def snapshot(self) -> dict:
+        return {"collector": self.collector.snapshot()}
+
+    def restore(self, snapshot: dict) -> None:
+        self.collector.restore(snapshot["collector"])
 
     def close(self) -> None:
         self.env.close()
@@ -133,6 +151,8 @@ class OverlappedSource(BatchSource):
     ):
         self.worker, self.policy, self.iterations = worker, policy, iterations
         self.due = refresh_schedule(policy.config.epochs, rollout_length) if refresh else {}
+        self._next = 0  # the next batch to yield
+        self._ready: tuple | None = None  # that batch and its generator state, when already received
 
     def _refresh(self, epoch: int) -> None:
         if epoch in self.due:
@@ -141,15 +161,35 @@ class OverlappedSource(BatchSource):
     def __iter__(self) -> Iterator[tuple[TensorDictBase, Update]]:
         worker, policy, epochs = self.worker, self.policy, self.policy.config.epochs
         after_epoch = self._refresh if self.due else None
-        worker.submit(policy.actor.state_dict(), torch.get_rng_state())
-        for j in range(self.iterations):
-            data, rng = worker.result()
+        if self._next == 0:
+            worker.submit(policy.actor.state_dict(), torch.get_rng_state())
+        for j in range(self._next, self.iterations):
+            data, rng = self._ready if self._ready is not None else worker.result()
+            self._ready = None
             torch.set_rng_state(rng)
             shuffles = [torch.randperm(data.numel()) for _ in range(epochs)]
             last = j + 1 == self.iterations
             if not last:
                 worker.submit(policy.actor.state_dict(), torch.get_rng_state(), list(self.due.values()))
+            self._next = j + 1
             yield data, functools.partial(policy.update, data, shuffles, after_epoch=None if last else after_epoch)
+
+    def snapshot(self) -> dict:
+        """Waits for the batch being collected (the next to yield) and takes it into the snapshot, with the
+        worker's collector state after it."""
+        if self._ready is None and self._next < self.iterations:
+            self._ready = self.worker.result()
+        ready = None
+        if self._ready is not None:
+            data, rng = self._ready
+            ready = {"batch": data.to_dict(), "batch_size": list(data.batch_size), "rng": rng}
+        return {"next": self._next, "ready": ready, "collector": self.worker.snapshot()}
+
+    def restore(self, snapshot: dict) -> None:
+        self.worker.restore(snapshot["collector"])
+        self._next, ready = int(snapshot["next"]), snapshot["ready"]
+        if ready is not None:
+            self._ready = (TensorDict(ready["batch"], batch_size=ready["batch_size"]), ready["rng"])
 
     def close(self) -> None:
         self.worker.close_trial()  # after any collection still running

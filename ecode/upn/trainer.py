@@ -13,6 +13,7 @@ episodes, failures).
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import time
 import warnings
@@ -23,6 +24,7 @@ import torch
 from torchrl.envs import EnvBase, RewardScaling, RewardSum, TransformedEnv
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from ecode.checkpoint import rng_state, set_rng_state
 from ecode.envs.conditioning import DesignConditioning
 from ecode.envs.failure import DesignFailure
 from ecode.upn.collector import fast_collectable
@@ -36,6 +38,8 @@ from ecode.upn.sources import BatchSource, InProcessSource, OverlappedSource, To
 __all__ = ["SHARED_KEY", "LearnStats", "PPOTrainer", "TrialResult"]
 
 SHARED_KEY = "shared"
+#: what identifies a trial group in its progress snapshots
+GROUP_KEYS = ("designs", "steps", "keys")
 
 
 @dataclass
@@ -133,6 +137,12 @@ class PPOTrainer:
         #: called after every PPO iteration with its metrics (losses, frames, mean return of the
         #: episodes that ended in the batch); the run loop logs them
         self.on_iteration: Callable[[dict[str, float]], None] | None = None
+        #: called inside a trial group, at most every ``checkpoint_interval_s`` seconds of it, with the group's
+        #: :meth:`progress` snapshot; the run loop checkpoints it (see :meth:`resume_group`)
+        self.on_checkpoint: Callable[[dict], None] | None = None
+        self.checkpoint_interval_s = 60.0
+        self._resume: dict | None = None  # a progress snapshot the next matching trial group goes on from
+        self._depth = 0  # nested train_many calls (a failure's retries run inside the group they retry)
         self._policies: dict[Hashable, PPOPolicy] = {}
         self._start_states = None  # design_values' last (start design, states) and their reset
         self._worker: CollectorProcess | None = None  # ppo.overlap's collector process
@@ -268,16 +278,25 @@ class PPOTrainer:
         policy = self.policy(designs[0], keys[0])
         cuts = self.first_cuts(len(designs), num_envs)
         log = EpisodeLog(len(designs), num_envs, rollout_length, cuts)
+        group = {"designs": designs, "steps": int(steps), "keys": keys}
+        resume = self._take_resume(group) if self._depth == 0 else None
         try:
             source = self.open_source(policy, designs, num_envs, rollout_length, iterations, cuts)
         except DesignFailure as failure:
             return self.recover(failure, designs, keys, steps, 0, num_envs, log.episodes, start)
-        failure = None
+        failure, stats = None, LearnStats()
+        self._depth += 1
         try:
-            stats = self.learn(source, policy, log)
+            if resume is not None:
+                start -= self._restore(resume, policy, log, stats, source)
+            progress = None
+            if self._depth == 1 and self.on_checkpoint is not None:
+                progress = functools.partial(self._checkpoint, group, policy, log, stats, source, start, iterations)
+            self.learn(source, policy, log, stats, progress)
         except DesignFailure as err:
             failure = err
         finally:
+            self._depth -= 1
             source.close()
         if failure is not None:
             # The batch being collected is lost; count it in full against each trial.
@@ -324,9 +343,17 @@ class PPOTrainer:
         self._add_transforms(env)
         return TorchRLSource(env, policy, frames_per_batch=k * num_envs * rollout_length, iterations=iterations)
 
-    def learn(self, source: BatchSource, policy: PPOPolicy, log: EpisodeLog) -> LearnStats:
-        """Runs the PPO iterations: each batch of ``source`` is logged in ``log``, then learned from."""
-        stats = LearnStats()
+    def learn(
+        self,
+        source: BatchSource,
+        policy: PPOPolicy,
+        log: EpisodeLog,
+        stats: LearnStats | None = None,
+        after_iteration: Callable[[], None] | None = None,
+    ) -> LearnStats:
+        """Runs the PPO iterations: each batch of ``source`` is logged in ``log``, then learned from, and added
+        up in ``stats``; ``after_iteration`` is called after each."""
+        stats = LearnStats() if stats is None else stats
         for data, update in source:
             finished = log.record(data)
             tick = time.perf_counter()
@@ -340,7 +367,59 @@ class PPOTrainer:
                 if finished:
                     metrics["episode_return"] = sum(finished) / len(finished)
                 self.on_iteration(metrics)
+            if after_iteration is not None:
+                after_iteration()
         return stats
+
+    # -- checkpoints inside a trial group ------------------------------------------
+    def _checkpoint(self, group: dict, policy, log: EpisodeLog, stats: LearnStats, source, start, iterations) -> None:
+        """Hands :attr:`on_checkpoint` the group's progress when ``checkpoint_interval_s`` has passed since the
+        group's last checkpoint (or its start), unless the group is at its end (the run loop checkpoints that)."""
+        now = time.perf_counter()
+        if log.batches >= iterations or now - group.get("_last", start) < self.checkpoint_interval_s:
+            return
+        snapshot = source.snapshot()
+        if snapshot is None:  # a source that cannot say where it stands (TorchRL's collector)
+            return
+        self.on_checkpoint(
+            {
+                **{key: group[key] for key in GROUP_KEYS},
+                "policy": policy.state_dict(),
+                "rng": rng_state(),
+                "log": log.state_dict(),
+                "stats": asdict(stats),
+                "source": snapshot,
+                "elapsed_s": now - start,
+            }
+        )
+        group["_last"] = time.perf_counter()
+
+    def resume_group(self, progress: dict) -> None:
+        """Makes the next :meth:`train_many` of the same designs, steps and keys go on from ``progress`` (what
+        :attr:`on_checkpoint` was handed) instead of starting over; it then ends as if never interrupted."""
+        self._resume = progress
+
+    def _take_resume(self, group: dict) -> dict | None:
+        resume, self._resume = self._resume, None
+        if resume is None:
+            return None
+        saved, asked = {key: resume[key] for key in GROUP_KEYS}, {key: group[key] for key in GROUP_KEYS}
+        if saved != asked:
+            raise ValueError(
+                f"the checkpointed trial group ({saved}) is not the one the run asks for ({asked}): "
+                "the checkpoint is of another run"
+            )
+        return resume
+
+    def _restore(self, resume: dict, policy, log: EpisodeLog, stats: LearnStats, source) -> float:
+        """Puts a just-opened trial group where ``resume`` says; returns the seconds it had run."""
+        policy.load_state_dict(resume["policy"])
+        log.load_state_dict(resume["log"])
+        for name, value in resume["stats"].items():
+            setattr(stats, name, value)
+        source.restore(resume["source"])
+        set_rng_state(resume["rng"])
+        return float(resume["elapsed_s"])
 
     def score(
         self, policy: PPOPolicy, designs: Sequence[Sequence[float]], log: EpisodeLog, stats: LearnStats, trained: int

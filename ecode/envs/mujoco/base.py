@@ -8,8 +8,8 @@ classes, one per sub-env) and :class:`~ecode.envs.mujoco.BatchedMujocoEnv`
 partial resets, truncation, the physics checks that raise
 :class:`~ecode.envs.DesignFailure` and the ``explode_at_step`` test hook. A
 subclass provides the simulation through a few hooks (``_build``,
-``_replace_design``, ``_set_generators``, ``_reset_ids``, ``_advance``,
-``mj_model``, ``mj_data``).
+``_replace_design``, ``_set_generators``, ``_generators``, ``_reset_ids``,
+``_advance``, ``mj_model``, ``mj_data``).
 """
 
 from __future__ import annotations
@@ -39,6 +39,42 @@ UNSTABLE_WARNINGS = {
     int(mujoco.mjtWarning.mjWARN_BADQACC): "mjWARN_BADQACC",
 }
 _UNSTABLE_IDS = np.array(sorted(UNSTABLE_WARNINGS))
+
+
+def data_fields(model: mujoco.MjModel) -> tuple[str, ...]:
+    """The names of ``MjData``'s fixed-size arrays for ``model``: the state and everything a step derives from it
+    outside the per-step arena (constraints and contacts, which the next step recomputes before it reads them).
+
+    A snapshot copies all of them, not only MuJoCo's integration state, because the envs read derived fields
+    between steps: gymnasium's Ant and Humanoid take their position before a step from ``xpos`` and ``xipos``
+    as the last step left them.
+    """
+    fresh = mujoco.MjData(model)  # the arena is empty before the first step, so only fixed-size arrays have size
+    return tuple(
+        name
+        for name in dir(fresh)
+        if not name.startswith("_") and isinstance(getattr(fresh, name), np.ndarray) and getattr(fresh, name).size
+    )
+
+
+def copy_data(data: mujoco.MjData, fields: tuple[str, ...]) -> dict[str, torch.Tensor]:
+    """Copies of ``data``'s ``fields`` (see :func:`data_fields`), its time and its warning counters, as
+    tensors (what a checkpoint holds)."""
+    state = {name: torch.from_numpy(getattr(data, name).copy()) for name in fields}
+    state["time"] = torch.tensor(data.time, dtype=torch.float64)
+    state["warning_number"] = torch.from_numpy(data.warning.number.copy())
+    return state
+
+
+def write_data(data: mujoco.MjData, state: dict[str, torch.Tensor]) -> None:
+    """Writes what :func:`copy_data` copied back into ``data`` (of a model of the same layout)."""
+    for name, value in state.items():
+        if name == "time":
+            data.time = float(value)
+        elif name == "warning_number":
+            data.warning.number[:] = value.numpy()
+        else:
+            getattr(data, name)[...] = value.numpy()
 
 
 def _warn_from_mujoco(message: str) -> None:
@@ -234,6 +270,45 @@ class MujocoEnvBase(EnvBase):
     def _state_changed(self, ids) -> None:
         """Called after the physics state of sub-envs ``ids`` was set from outside."""
 
+    # ------------------------------------------------------------------ snapshots
+    def snapshot(self) -> dict:
+        """Everything the sub-envs will step from: each ``MjData`` (see :func:`data_fields`), the last
+        observations, the step counts and the random generators' states.
+
+        :meth:`restore` writes it into an env of the same designs, which then steps on exactly as this
+        one would have (a run checkpointed inside a trial resumes from it).
+        """
+        fields = data_fields(self.mj_model(0))
+        return {
+            "design": torch.from_numpy(self._design.copy()),
+            "observation": torch.from_numpy(self._obs.copy()),
+            "step_count": torch.from_numpy(self.step_count.copy()),
+            "steps_taken": self._steps_taken,
+            "generators": [generator.bit_generator.state for generator in self._generators()],
+            "data": [copy_data(self.mj_data(i), fields) for i in range(self.num_envs)],
+        }
+
+    def restore(self, snapshot: dict) -> None:
+        """Puts the sub-envs in the state :meth:`snapshot` recorded.
+
+        Raises:
+            ValueError: the snapshot is of other designs or another number of sub-envs.
+        """
+        design = snapshot["design"].numpy()
+        if design.shape != self._design.shape or not np.array_equal(design, self._design):
+            raise ValueError(
+                f"the snapshot is of {design.shape[0]} sub-envs of other designs: "
+                f"restore it into an env of the same {self.num_envs} designs"
+            )
+        for i, state in enumerate(snapshot["data"]):
+            write_data(self.mj_data(i), state)
+        self._obs[:] = snapshot["observation"].numpy()
+        self.step_count[:] = snapshot["step_count"].numpy()
+        self._steps_taken = int(snapshot["steps_taken"])
+        for generator, state in zip(self._generators(), snapshot["generators"], strict=True):
+            generator.bit_generator.state = state
+        self._state_changed(list(range(self.num_envs)))
+
     # ------------------------------------------------------------------ seeding
     def _set_seed(self, seed: int | None) -> None:
         # sub-env i is seeded with seed + i, as gymnasium's vector envs do
@@ -323,6 +398,10 @@ class MujocoEnvBase(EnvBase):
         raise NotImplementedError
 
     def _set_generators(self, generators: list) -> None:
+        raise NotImplementedError
+
+    def _generators(self) -> list:
+        """The sub-envs' numpy generators, in order."""
         raise NotImplementedError
 
     def _reset_ids(self, ids: np.ndarray) -> None:

@@ -549,6 +549,9 @@ class BatchedMujocoEnv(MujocoEnvBase):
     def _set_generators(self, generators: list) -> None:
         self._rngs = list(generators)
 
+    def _generators(self) -> list:
+        return self._rngs
+
     # ------------------------------------------------------------------ physics checks
     def _unstable_flags(self, ids) -> np.ndarray:
         return self._warnings[ids][:, _UNSTABLE_IDS] > 0

@@ -126,6 +126,9 @@ class MujocoDesignEnv(MujocoEnvBase):
         for env, gen in zip(self._envs, generators):
             env.np_random = gen
 
+    def _generators(self) -> list:
+        return [env.np_random for env in self._envs]
+
     # ------------------------------------------------------------------ reset / step
     def _reset_ids(self, ids: np.ndarray) -> None:
         for i in ids.tolist():

@@ -31,7 +31,22 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["PAPER_FINAL_RETURN", "Run", "find_runs", "main", "report", "welch_p_value", "write_markdown"]
+from ecode.rundata import holds_data, load_data, merge_data, write_data
+
+__all__ = [
+    "PAPER_FINAL_RETURN",
+    "TABLES",
+    "Run",
+    "collect",
+    "find_runs",
+    "headline_table",
+    "iqm_with_ci",
+    "main",
+    "paper_normalized",
+    "report",
+    "welch_p_value",
+    "write_markdown",
+]
 
 SCHEDULERS = ("random_search", "hyperband", "transform2act", "nlimb", "coadaptation", "ecode")
 LABELS = {
@@ -124,12 +139,16 @@ class Run:
 
 
 def find_runs(dirs: Iterable[str | Path]) -> list[Run]:
-    """Every run (a directory with ``summary.json``) under ``dirs``, sorted by env, scheduler, budget, seed."""
+    """Every run under ``dirs`` (a directory with ``summary.json``, or a folder of :mod:`ecode.rundata`'s
+    collected runs), sorted by env, scheduler, budget, seed."""
     runs = []
     for root in dirs:
         root = Path(root)
         if not root.exists():
-            raise ValueError(f"{root} does not exist: give run or sweep directories")
+            raise ValueError(f"{root} does not exist: give run or sweep directories, or folders of collected runs")
+        if holds_data(root):  # an experiment's compact data (see ecode.rundata)
+            runs += [Run(root, summary, trials) for summary, trials in load_data(root)]
+            continue
         for summary_path in sorted(root.rglob("summary.json")):
             summary = json.loads(summary_path.read_text())
             journal = summary_path.with_name("trials.jsonl")
@@ -196,12 +215,17 @@ def _group(runs: list[Run]) -> dict[tuple[str, str, int], list[Run]]:
     return groups
 
 
-def report(runs: list[Run]) -> str:
-    """The markdown report of ``runs``."""
+#: the report's parts: Table 2 (with its tests, the paper's order and the aggregate), Table 3 and Table 4
+TABLES = ("table2", "table3", "table4")
+BOOTSTRAP_SAMPLES = 2000
+
+
+def report(runs: list[Run], tables: Sequence[str] = TABLES) -> str:
+    """The markdown report of ``runs``: the parts of :data:`TABLES` named in ``tables``."""
+    unknown = sorted(set(tables) - set(TABLES))
+    if unknown:
+        raise ValueError(f"tables {', '.join(unknown)} unknown: choose from {', '.join(TABLES)}")
     groups = _group(runs)
-    envs = sorted({k[0] for k in groups}, key=_env_order)
-    schedulers = [s for s in SCHEDULERS if any(k[1] == s for k in groups)]
-    schedulers += sorted({k[1] for k in groups} - set(schedulers))
     lines = [
         "# ecode results",
         "",
@@ -210,32 +234,55 @@ def report(runs: list[Run]) -> str:
         "over seeds (n = seeds). Paper: ECoDe paper Table 2 (10 seeds).",
         "",
     ]
+    if "table2" in tables:
+        lines += final_return_table(groups) + welch_table(groups) + order_table(groups) + aggregate_table(groups)
+    if "table3" in tables:
+        lines += pole_length_table(groups)
+    if "table4" in tables:
+        lines += wall_time_table(groups)
+    return "\n".join(lines)
 
-    def budget_of(env: str, scheduler: str) -> int | None:
-        budgets = sorted(b for (e, s, b) in groups if e == env and s == scheduler)
-        return budgets[-1] if budgets else None  # the largest budget is the env's main table
 
-    lines += ["## Final return (Table 2)", "", "| scheduler | " + " | ".join(envs) + " |", "|---|" + "---|" * len(envs)]
-    for scheduler in schedulers:
+def _envs(groups) -> list[str]:
+    return sorted({k[0] for k in groups}, key=_env_order)
+
+
+def _schedulers(groups) -> list[str]:
+    present = {k[1] for k in groups}
+    return [s for s in SCHEDULERS if s in present] + sorted(present - set(SCHEDULERS))
+
+
+def _main_finals(groups, env: str, scheduler: str) -> list[float]:
+    """Final returns of ``scheduler`` on ``env`` at its largest budget (the env's main table)."""
+    budgets = sorted(b for (e, s, b) in groups if e == env and s == scheduler)
+    return _finals(groups[(env, scheduler, budgets[-1])]) if budgets else []
+
+
+def final_return_table(groups) -> list[str]:
+    """Table 2: final return per scheduler and env, the paper's beside."""
+    envs = _envs(groups)
+    lines = ["## Final return (Table 2)", "", "| scheduler | " + " | ".join(envs) + " |", "|---|" + "---|" * len(envs)]
+    for scheduler in _schedulers(groups):
         cells = []
         for env in envs:
-            budget = budget_of(env, scheduler)
-            finals = _finals(groups.get((env, scheduler, budget), [])) if budget else []
+            budgets = sorted(b for (e, s, b) in groups if e == env and s == scheduler)
+            finals = _finals(groups[(env, scheduler, budgets[-1])]) if budgets else []
             paper = PAPER_FINAL_RETURN.get(scheduler, {}).get(env)
-            cell = f"{_fmt(mean_se(finals))} (n={len(finals)}, {_budget(budget)})" if finals else "–"
+            cell = f"{_fmt(mean_se(finals))} (n={len(finals)}, {_budget(budgets[-1])})" if finals else "–"
             cells.append(cell + (f"; paper {_fmt(paper)}" if paper else ""))
         lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
-    lines.append("")
+    return [*lines, ""]
 
-    # the paper's claim is the order ECoDe > HyperBand > RandomSearch: ECoDe against each baseline, and its two steps
+
+def welch_table(groups) -> list[str]:
+    """The paper's claims as tests: ECoDe against each baseline, and HyperBand against RandomSearch."""
+    schedulers = _schedulers(groups)
     pairs = [("ecode", other) for other in schedulers if other != "ecode"] if "ecode" in schedulers else []
     pairs += [("hyperband", "random_search")] if {"hyperband", "random_search"} <= set(schedulers) else []
     rows = []
-    for env in envs:
+    for env in _envs(groups):
         for method, other in pairs:
-            budget = budget_of(env, method)
-            ours = _finals(groups.get((env, method, budget), [])) if budget else []
-            theirs = _finals(groups.get((env, other, budget), [])) if budget else []
+            ours, theirs = _main_finals(groups, env, method), _main_finals(groups, env, other)
             if not ours or not theirs:
                 continue
             p = welch_p_value(ours, theirs)
@@ -244,38 +291,130 @@ def report(runs: list[Run]) -> str:
                 f"| {env} | {LABELS.get(method, method)} | {LABELS.get(other, other)} | {_fmt(mean_se(ours))} | "
                 f"{_fmt(mean_se(theirs))} | {'yes' if better else 'no'} | {'–' if p is None else f'{p:.3g}'} |"
             )
-    if rows:
-        lines += [
-            "## ECoDe against each baseline, HyperBand against RandomSearch (Welch's t-test, two-sided)",
-            "",
-            "| env | method | against | method's return | other's return | method better | p |",
-            "|---|---|---|---|---|---|---|",
-            *rows,
-            "",
-        ]
+    if not rows:
+        return []
+    return [
+        "## ECoDe against each baseline, HyperBand against RandomSearch (Welch's t-test, two-sided)",
+        "",
+        "| env | method | against | method's return | other's return | method better | p |",
+        "|---|---|---|---|---|---|---|",
+        *rows,
+        "",
+    ]
 
+
+def order_table(groups) -> list[str]:
+    """Each env's ranking of the methods by mean final return, the paper's (of the methods both have) beside."""
+    rows = []
+    for env in _envs(groups):
+        ours = {s: statistics.fmean(f) for s in _schedulers(groups) if (f := _main_finals(groups, env, s))}
+        paper = {s: PAPER_FINAL_RETURN[s][env][0] for s in ours if env in PAPER_FINAL_RETURN.get(s, {})}
+        if len(ours) < 2:
+            continue
+        rank = lambda means: " > ".join(LABELS.get(s, s) for s in sorted(means, key=means.get, reverse=True))  # noqa: E731
+        same = [s for s in ours if s in paper]
+        agree = sorted(same, key=ours.get) == sorted(same, key=paper.get)
+        rows.append(f"| {env} | {rank(paper) or '–'} | {rank(ours)} | {'yes' if agree else 'no'} |")
+    if not rows:
+        return []
+    return [
+        "## The paper's order against ours (by mean final return)",
+        "",
+        "| env | paper | ours | same order (methods in both) |",
+        "|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
+
+def paper_normalized(env: str, value: float) -> float | None:
+    """``value`` on the paper's scale for ``env``: 0 is the paper's RandomSearch, 1 its ECoDe (None without both)."""
+    low, high = PAPER_FINAL_RETURN["random_search"].get(env), PAPER_FINAL_RETURN["ecode"].get(env)
+    if low is None or high is None or high[0] == low[0]:
+        return None
+    return (value - low[0]) / (high[0] - low[0])
+
+
+def iqm_with_ci(scores: dict[str, list[float]], samples: int = BOOTSTRAP_SAMPLES, seed: int = 0):
+    """Interquartile mean of all ``scores`` (env -> runs' scores) and its 95% stratified bootstrap interval
+    (runs resampled within each env), as rliable reports aggregates.
+
+    Written here because scipy's ``bootstrap`` resamples one pooled sample, not within each env.
+
+    Examples:
+        >>> iqm, low, high = iqm_with_ci({"a": [0.0, 1.0, 2.0, 3.0], "b": [1.0, 1.0]}, samples=200)
+        >>> round(iqm, 3), low <= iqm <= high
+        (1.25, True)
+    """
+    import numpy as np
+    from scipy import stats
+
+    rng = np.random.default_rng(seed)
+    arrays = [np.asarray(v, dtype=float) for v in scores.values() if v]
+    pooled = np.concatenate(arrays)
+    boot = [
+        stats.trim_mean(np.concatenate([a[rng.integers(0, len(a), len(a))] for a in arrays]), 0.25)
+        for _ in range(samples)
+    ]
+    return float(stats.trim_mean(pooled, 0.25)), float(np.percentile(boot, 2.5)), float(np.percentile(boot, 97.5))
+
+
+def aggregate_table(groups) -> list[str]:
+    """Each method's IQM of paper-normalised final returns over the envs it ran, with a bootstrap interval."""
+    rows = []
+    for scheduler in _schedulers(groups):
+        scores = {}
+        for env in _envs(groups):
+            normalized = [paper_normalized(env, v) for v in _main_finals(groups, env, scheduler)]
+            if normalized and None not in normalized:
+                scores[env] = normalized
+        if scores:
+            iqm, low, high = iqm_with_ci(scores)
+            runs = sum(len(v) for v in scores.values())
+            label = LABELS.get(scheduler, scheduler)
+            rows.append(f"| {label} | {', '.join(scores)} | {runs} | {iqm:.2f} [{low:.2f}, {high:.2f}] |")
+    if not rows:
+        return []
+    return [
+        "## Aggregate over envs (interquartile mean, 95% stratified bootstrap interval)",
+        "",
+        "Final returns normalised per env on the paper's scale: 0 is the paper's RandomSearch, 1 its ECoDe.",
+        "",
+        "| method | envs | runs | IQM [95% interval] |",
+        "|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
+
+def pole_length_table(groups) -> list[str]:
+    """Table 3: CartPole's best pole length per budget."""
     cartpole = {k: v for k, v in groups.items() if k[0] == "cartpole"}
-    if cartpole:
-        budgets = sorted({k[2] for k in cartpole} | set(PAPER_POLE_LENGTH["ecode"]))
-        lines += [
-            "## CartPole pole length per budget (Table 3; configured optimum 1.425)",
-            "",
-            "| scheduler | " + " | ".join(_budget(b) for b in budgets) + " |",
-            "|---|" + "---|" * len(budgets),
-        ]
-        for scheduler in schedulers:
-            cells = []
-            for budget in budgets:
-                lengths = [
-                    r.summary["best_design"]["pole_length"] for r in cartpole.get(("cartpole", scheduler, budget), [])
-                ]
-                paper = PAPER_POLE_LENGTH.get(scheduler, {}).get(budget)
-                cell = f"{_fmt(mean_se(lengths), 3)} (n={len(lengths)})" if lengths else "–"
-                cells.append(cell + (f"; paper {_fmt(paper, 2)}" if paper else ""))
-            lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
-        lines.append("")
+    if not cartpole:
+        return []
+    budgets = sorted({k[2] for k in cartpole} | set(PAPER_POLE_LENGTH["ecode"]))
+    lines = [
+        "## CartPole pole length per budget (Table 3; configured optimum 1.425)",
+        "",
+        "| scheduler | " + " | ".join(_budget(b) for b in budgets) + " |",
+        "|---|" + "---|" * len(budgets),
+    ]
+    for scheduler in _schedulers(cartpole):
+        cells = []
+        for budget in budgets:
+            lengths = [
+                r.summary["best_design"]["pole_length"] for r in cartpole.get(("cartpole", scheduler, budget), [])
+            ]
+            paper = PAPER_POLE_LENGTH.get(scheduler, {}).get(budget)
+            cell = f"{_fmt(mean_se(lengths), 3)} (n={len(lengths)})" if lengths else "–"
+            cells.append(cell + (f"; paper {_fmt(paper, 2)}" if paper else ""))
+        lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
 
-    lines += [
+
+def wall_time_table(groups) -> list[str]:
+    """Table 4: minutes of search per run, beside the paper's 64-core ECoDe run times."""
+    lines = [
         "## Wall time per run (Table 4)",
         "",
         "| env | scheduler | budget | runs | minutes per run (mean ± SE) | paper ECoDe (64 cores) |",
@@ -288,19 +427,69 @@ def report(runs: list[Run]) -> str:
             f"| {env} | {LABELS.get(scheduler, scheduler)} | {budget:,} | {len(group)} | "
             f"{_fmt(mean_se(minutes))} | {'' if paper is None else f'{paper * 60:.0f} min'} |"
         )
-    lines.append("")
-    return "\n".join(lines)
+    return [*lines, ""]
+
+
+HEADLINE_ENVS = {
+    "cartpole": "CartPole",
+    "acrobot": "Acrobot",
+    "hopper": "Hopper",
+    "walker2d": "Walker2d",
+    "ant": "Ant",
+    "humanoid": "Humanoid",
+}
+
+
+def headline_table(runs: list[Run]) -> list[str]:
+    """The README's table: ECoDe's final return per env beside the paper's, and HyperBand's and RandomSearch's."""
+    groups = _group(runs)
+
+    def cell(env: str, scheduler: str) -> str:
+        finals = _main_finals(groups, env, scheduler)
+        return f"{_fmt(mean_se(finals))} ({len(finals)})" if finals else "not run yet"
+
+    lines = [
+        "| env | ECoDe (ecode) | ECoDe (paper) | HyperBand (ecode) | RandomSearch (ecode) |",
+        "|---|---|---|---|---|",
+    ]
+    for env, name in HEADLINE_ENVS.items():
+        paper = PAPER_FINAL_RETURN["ecode"][env][0]
+        lines.append(
+            f"| {name} | {cell(env, 'ecode')} | {paper:.1f} | {cell(env, 'hyperband')} | {cell(env, 'random_search')} |"
+        )
+    return lines
+
+
+def collect(dirs: Iterable[str | Path], into: str | Path) -> int:
+    """Adds the finished runs under ``dirs`` to the collected runs in ``into`` (see :mod:`ecode.rundata`);
+    returns how many runs ``into`` then holds."""
+    runs = [r for r in find_runs(dirs) if not holds_data(r.path) or Path(r.path) != Path(into)]
+    old = load_data(into) if holds_data(into) else []
+    records = merge_data(old, [(r.summary, r.trials) for r in runs])
+    write_data(into, records)
+    return len(records)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m ecode.report", description=__doc__.split("\n\n")[0])
-    parser.add_argument("dirs", nargs="+", help="run or sweep directories (searched for summary.json)")
+    parser.add_argument("dirs", nargs="*", help="run or sweep directories (searched for summary.json)")
     parser.add_argument("--out", help="write the markdown here (default: print it)")
     parser.add_argument("--plots", help="write PNG figures into this directory")
+    parser.add_argument(
+        "--collect", metavar="FOLDER", help="first add the runs to FOLDER's collected runs, then report from FOLDER"
+    )
+    parser.add_argument(
+        "--also", nargs="+", default=[], help="more run dirs or collected runs to report (not collected)"
+    )
+    parser.add_argument("--tables", nargs="+", default=list(TABLES), help=f"parts to write ({', '.join(TABLES)})")
     args = parser.parse_args(argv)
     try:
-        runs = find_runs(args.dirs)
-        text = report(runs)
+        if not args.dirs and not args.collect:
+            raise ValueError("give run or sweep directories, or --collect FOLDER of collected runs")
+        if args.collect and args.dirs:
+            collect(args.dirs, args.collect)
+        runs = find_runs([args.collect] if args.collect else args.dirs) + (find_runs(args.also) if args.also else [])
+        text = report(runs, args.tables)
         if args.plots:
             from ecode.plots import plot_all
 

@@ -145,3 +145,46 @@ def test_report_tests_each_step_of_the_papers_order(tmp_path):
 def test_report_puts_the_paper_beside_our_numbers(sweep):
     text = report(find_runs([sweep]))
     assert "paper 432.3 ± 9.1" in text and "paper 464.1 ± 7.9" in text
+
+
+def test_collected_runs_report_as_their_run_directories_do(sweep, tmp_path):
+    from ecode.report import collect
+    from ecode.rundata import RUNS_FILE, TRIALS_FILE
+
+    folder = tmp_path / "table"
+    assert collect([sweep], folder) == 4
+    first = (folder / RUNS_FILE).read_bytes(), (folder / TRIALS_FILE).read_bytes()
+    assert collect([sweep], folder) == 4  # collected again: the same rows, the same bytes
+    assert ((folder / RUNS_FILE).read_bytes(), (folder / TRIALS_FILE).read_bytes()) == first
+    from_dirs, from_data = find_runs([sweep]), find_runs([folder])
+    assert [r.trials for r in from_data] == [r.trials for r in from_dirs]
+    assert report(from_data) == report(from_dirs)
+    sizes = sum(p.stat().st_size for p in folder.iterdir())
+    assert sizes < sum(p.stat().st_size for p in sweep.rglob("*") if p.is_file()) / 20
+
+
+def test_report_of_collected_runs_writes_the_chosen_tables(sweep, tmp_path):
+    folder, page = tmp_path / "table3", tmp_path / "table3" / "index.md"
+    done = subprocess.run(
+        [sys.executable, "-m", "ecode.report", str(sweep), "--collect", str(folder), "--tables", "table3"]
+        + ["--out", str(page)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    text = page.read_text()
+    assert "## CartPole pole length per budget" in text and "## Final return" not in text
+    with pytest.raises(ValueError, match="tables table9 unknown: choose from table2, table3, table4"):
+        report(find_runs([folder]), ["table9"])
+
+
+def test_aggregate_normalises_on_the_papers_scale_and_brackets_the_iqm():
+    from ecode.report import PAPER_FINAL_RETURN, iqm_with_ci, paper_normalized
+
+    assert paper_normalized("cartpole", PAPER_FINAL_RETURN["ecode"]["cartpole"][0]) == pytest.approx(1.0)
+    assert paper_normalized("cartpole", PAPER_FINAL_RETURN["random_search"]["cartpole"][0]) == pytest.approx(0.0)
+    assert paper_normalized("max_humanoid", 1.0) is None  # no paper numbers to scale by
+    iqm, low, high = iqm_with_ci({"a": [0.0, 0.5, 1.0, 1.5], "b": [0.8, 1.2]}, samples=300)
+    assert low < iqm < high
+    assert iqm_with_ci({"a": [1.0, 1.0], "b": [1.0]}, samples=50) == (1.0, 1.0, 1.0)

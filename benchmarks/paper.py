@@ -1,0 +1,145 @@
+"""The paper's tables at today's defaults: run their sweeps, collect the runs, write their docs pages.
+
+Usage:
+    python -m benchmarks.paper TABLE [--report-only] [--dry-run] [--extra OVERRIDE ...]
+
+TABLE is one of ``table2`` (final return of six methods on six envs, with the
+paper's claims tested, and Table 4's wall times), ``table3`` (CartPole's pole
+length per budget), ``constrained_design`` (Ant with a broken leg) or
+``scalability`` (MaxHumanoid). Each sweep runs ``python -m ecode.train -m ...``
+into ``runs/paper/<table>`` (not committed: checkpoints and policies); a sweep
+that was cut off continues where it stopped when the command runs again, and
+finished runs are only re-evaluated. After each sweep the finished runs are
+collected into ``docs/results/<table>/`` (``runs.jsonl``, ``trials.jsonl.gz``)
+and the page ``docs/results/<table>/index.md`` and its figures are written
+from that data by ``python -m ecode.report``. ``--report-only`` skips the
+sweeps and remakes the page from the runs finished so far; ``--extra`` adds
+overrides to every run (``env.nthread=1`` while other work shares the cores;
+only overrides that change speed, never numbers, keep the runs comparable).
+``table2`` also rewrites the README's headline table from its data.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = Path("runs") / "paper"
+PAGES = Path("docs") / "results"
+MAIN_METHODS = "scheduler=ecode,hyperband,random_search"
+BASELINES = "scheduler=transform2act,nlimb,coadaptation"
+#: each table's sweeps (Hydra multirun arguments), the report parts its page shows, and the tables whose
+#: runs it also reads
+TABLES = {
+    "table2": {
+        "sweeps": [
+            f"env=cartpole,acrobot {MAIN_METHODS} seed=range(0,10)",
+            f"env=cartpole,acrobot {BASELINES} seed=range(0,5)",
+            f"env=hopper,walker2d,ant,humanoid {MAIN_METHODS} seed=range(0,5)",
+            f"env=hopper,walker2d,ant,humanoid {BASELINES} seed=range(0,3)",
+        ],
+        "tables": ["table2", "table4"],
+        "reads": [],
+    },
+    "table3": {
+        "sweeps": [
+            f"env=cartpole {MAIN_METHODS} seed=range(0,10) budget.total_steps=710000 ppo.frames_per_batch=1024",
+            f"env=cartpole {MAIN_METHODS} seed=range(0,10) budget.total_steps=2840000",
+        ],
+        "tables": ["table3"],
+        "reads": ["table2"],  # its 2.13M column is Table 2's CartPole runs
+    },
+    "constrained_design": {
+        "sweeps": [f"env=ant_broken {MAIN_METHODS} seed=range(0,3)"],
+        "tables": ["table2", "table4"],
+        "reads": [],
+    },
+    "scalability": {
+        "sweeps": [
+            "env=max_humanoid scheduler=ecode seed=range(0,3)",
+            "env=max_humanoid scheduler=hyperband,random_search seed=range(0,3)",
+        ],
+        "tables": ["table2", "table4"],
+        "reads": [],
+    },
+}
+
+
+def sweep_command(table: str, sweep: str, extra: list[str]) -> list[str]:
+    """The ``python -m ecode.train -m`` command of one of ``table``'s sweeps."""
+    return [
+        sys.executable,
+        "-m",
+        "ecode.train",
+        "-m",
+        *shlex.split(sweep),
+        *extra,
+        "progress=false",
+        f"hydra.sweep.dir={RUNS / table}",
+    ]
+
+
+def report_command(table: str) -> list[str]:
+    """The ``python -m ecode.report`` command that collects ``table``'s runs and writes its page."""
+    spec, page = TABLES[table], PAGES / table
+    reads = [str(PAGES / other) for other in spec["reads"] if (ROOT / PAGES / other).exists()]
+    runs = [str(RUNS / table)] if (ROOT / RUNS / table).exists() else []
+    return [
+        sys.executable,
+        "-m",
+        "ecode.report",
+        *runs,
+        "--collect",
+        str(page),
+        *(["--also", *reads] if reads else []),
+        "--tables",
+        *spec["tables"],
+        "--out",
+        str(page / "index.md"),
+        "--plots",
+        str(page / "figures"),
+    ]
+
+
+README = ROOT / "README.md"
+HEADLINE = ("<!-- headline table: python -m benchmarks.paper table2 writes it -->", "<!-- end of headline table -->")
+
+
+def write_headline() -> None:
+    """Rewrites the README's headline table (between the :data:`HEADLINE` markers) from Table 2's data."""
+    from ecode.report import find_runs, headline_table
+
+    start, end = HEADLINE
+    text = README.read_text()
+    if start not in text or end not in text:
+        raise SystemExit(f"README.md lacks the headline markers {start!r} ... {end!r}")
+    head, rest = text.split(start, 1)
+    table = "\n".join(headline_table(find_runs([ROOT / PAGES / "table2"])))
+    README.write_text(f"{head}{start}\n{table}\n{end}{rest.split(end, 1)[1]}")
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.paper", description=__doc__.split("\n\n")[0])
+    parser.add_argument("table", choices=sorted(TABLES))
+    parser.add_argument("--report-only", action="store_true", help="remake the page from the runs finished so far")
+    parser.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
+    parser.add_argument("--extra", nargs="*", default=[], help="overrides added to every run (speed only)")
+    args = parser.parse_args(argv)
+    sweeps = [] if args.report_only else TABLES[args.table]["sweeps"]
+    steps = [step for sweep in sweeps for step in (sweep_command(args.table, sweep, args.extra), None)] or [None]
+    for step in steps:
+        step = step or report_command(args.table)  # after each sweep, the page from the runs finished so far
+        print(shlex.join(["python", *step[1:]]), flush=True)
+        if not args.dry_run:
+            # a sweep that stops on a run's error still leaves its finished runs to collect
+            subprocess.run(step, cwd=ROOT, check=step[2] == "ecode.report")
+    if args.table == "table2" and not args.dry_run:
+        write_headline()
+
+
+if __name__ == "__main__":
+    main()

@@ -57,7 +57,18 @@ LABELS = {
     "coadaptation": "Coadaptation",
     "ecode": "ECoDe",
 }
-ENVS = ("cartpole", "acrobot", "hopper", "walker2d", "ant", "humanoid", "ant_broken", "max_humanoid")
+ENVS = (
+    "cartpole",
+    "acrobot",
+    "hopper",
+    "walker2d",
+    "ant",
+    "humanoid",
+    "ant_broken",
+    "max_humanoid",
+    "half_cheetah",
+    "swimmer",
+)
 #: the paper's Table 2: final return, mean ± standard error over 10 seeds
 PAPER_FINAL_RETURN = {
     "random_search": {

@@ -76,9 +76,7 @@ def write_data(folder: str | Path, records: Sequence[Record]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     (folder / RUNS_FILE).write_text("".join(json.dumps(summary) + "\n" for summary, _ in records))
     lines = "".join(
-        json.dumps({"run": run_id(summary), **trial}) + "\n"
-        for summary, trials in records
-        for trial in trials
+        json.dumps({"run": run_id(summary), **trial}) + "\n" for summary, trials in records for trial in trials
     )
     buffer = io.BytesIO()
     with gzip.GzipFile(fileobj=buffer, mode="wb", mtime=0) as f:

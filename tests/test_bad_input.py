@@ -19,7 +19,7 @@ def assert_one_line_error(out, *fragments):
 @pytest.mark.parametrize(
     "overrides,fragments",
     [
-        (["env=foo"], ["env=foo is unknown", "choose from acrobot, ant, ant_broken, cartpole, hopper"]),
+        (["env=foo"], ["env=foo is unknown", "choose from acrobot, ant, ant_broken, cartpole, half_cheetah, hopper"]),
         (["-m", "env=cartpole,hopperr"], ["env=hopperr is unknown", "walker2d"]),
         (
             ["scheduler=bar"],

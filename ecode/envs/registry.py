@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from functools import partial
 from typing import NamedTuple
@@ -15,8 +16,9 @@ from ecode.envs.cartpole import CartPoleEnv
 from ecode.envs.conditioning import DesignConditioning
 from ecode.envs.design_space import DesignSpace
 from ecode.envs.mujoco.base import MujocoEnvBase
-from ecode.envs.mujoco.batched import BatchedMujocoEnv
+from ecode.envs.mujoco.batched import BatchedMujocoEnv, supports_env_id
 from ecode.envs.mujoco.env import MujocoDesignEnv
+from ecode.envs.mujoco.gym_env import gym_base_class
 from ecode.envs.mujoco.robot import BUNDLED_ROBOTS, RobotSpec, load_robot
 
 __all__ = [
@@ -70,6 +72,9 @@ def make_robot_env(robot, num_envs: int = 1, design=None, *, backend: str = "bat
             the env computed natively in batch, with ``nthread`` physics threads,
             :data:`BATCHED_NTHREAD` unless given) or ``"gymnasium"``
             (:class:`~ecode.envs.MujocoDesignEnv`: gymnasium's env classes, the reference).
+            A robot whose gymnasium env class the batched backend does not reproduce
+            (see :func:`~ecode.envs.mujoco.batched.supports_env_id`) runs on
+            ``"gymnasium"`` instead, with a ``UserWarning`` (and without ``nthread``).
         **kwargs: the env class's keyword arguments.
     """
     try:
@@ -77,6 +82,17 @@ def make_robot_env(robot, num_envs: int = 1, design=None, *, backend: str = "bat
     except (KeyError, TypeError):
         raise ValueError(f"backend={backend!r} is invalid: choose from {', '.join(MUJOCO_BACKENDS)}") from None
     if backend == "batched":
+        robot = load_robot(robot)
+        if not supports_env_id(robot.env_id):
+            # a user's robot YAML of another env class still trains, on the reference backend
+            warnings.warn(
+                f"env_id {robot.env_id!r} ({gym_base_class(robot.env_id).__name__}) of robot {robot.name!r} is not "
+                "supported by backend='batched': it runs on backend='gymnasium' instead",
+                UserWarning,
+                stacklevel=2,
+            )
+            kwargs.pop("nthread", None)
+            return MUJOCO_BACKENDS["gymnasium"](robot, num_envs, design, **kwargs)
         kwargs.setdefault("nthread", BATCHED_NTHREAD)
     return cls(robot, num_envs, design, **kwargs)
 
@@ -179,7 +195,8 @@ def make_env(
             ``max_episode_steps=200`` for cartpole; for the MuJoCo robots,
             ``backend="batched"`` (default, :class:`~ecode.envs.mujoco.BatchedMujocoEnv`,
             computed natively in batch) or ``backend="gymnasium"``
-            (:class:`~ecode.envs.MujocoDesignEnv`, gymnasium's env classes), the env
+            (:class:`~ecode.envs.MujocoDesignEnv`, gymnasium's env classes; what a robot
+            whose env class the batched backend lacks runs on, with a warning), the env
             class's keyword arguments and the gymnasium env class's kwargs).
 
     Examples:

@@ -3,11 +3,23 @@
 import numpy as np
 import pytest
 import torch
+import yaml
 from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
-from ecode.envs import BatchedMujocoEnv, DesignFailure, MujocoDesignEnv, get_design_space, make_env
+from ecode.envs import (
+    BatchedMujocoEnv,
+    DesignFailure,
+    MujocoDesignEnv,
+    get_design_space,
+    make_env,
+    register_robot,
+)
 from ecode.envs.mujoco import BUNDLED_ROBOTS
+from ecode.envs.mujoco import robot as robot_module
+from ecode.envs.mujoco.batched import supports_env_id
+from ecode.envs.mujoco.robot import ROBOTS_DIR
+from ecode.envs.registry import ENVS, make_robot_env
 
 ROBOTS = sorted(BUNDLED_ROBOTS)
 
@@ -112,6 +124,15 @@ def test_threads_share_out_each_sub_env_once():
                 "healthy_z_range": (0.9, 2.5),
             },
         ),
+        (
+            "half_cheetah",
+            {
+                "exclude_current_positions_from_observation": False,
+                "forward_reward_weight": 2.0,
+                "ctrl_cost_weight": 0.5,
+            },
+        ),
+        ("swimmer", {"exclude_current_positions_from_observation": False, "ctrl_cost_weight": 0.1, "frame_skip": 2}),
     ],
 )
 def test_gymnasium_kwargs(name, kwargs):
@@ -120,6 +141,65 @@ def test_gymnasium_kwargs(name, kwargs):
     ref.reset(), env.reset()
     copy_state(ref, env)
     assert_same_steps(ref, env, 20)
+
+
+@pytest.mark.parametrize(
+    "name, kwargs",
+    [("half_cheetah", {"reset_noise_scale": 0.5}), ("swimmer", {"reset_noise_scale": 0.3})],
+)
+def test_reset_noise_matches_gymnasium_backend(name, kwargs):
+    """HalfCheetah draws Gaussian qvel noise, Swimmer uniform: both backends draw the same from one seed."""
+    ref, env = pair(name, num_envs=4, seed=11, **kwargs)
+    for _ in range(2):  # the second reset draws on from the same generators
+        a, b = ref.reset(), env.reset()
+        torch.testing.assert_close(b["observation"], a["observation"], atol=0, rtol=0)
+    assert_same_steps(ref, env, 10)
+
+
+@pytest.mark.parametrize("name", ["half_cheetah", "swimmer"])
+def test_unterminated_robots_run_to_the_time_limit(name):
+    space = get_design_space(name)
+    env = make_env(name, design=space.high, num_envs=2, seed=0, max_episode_steps=60, backend="batched")
+    td = env.rollout(60, break_when_any_done=False)
+    assert not td["next", "terminated"].any()
+    assert td["next", "truncated"][:, -1].all() and not td["next", "truncated"][:, :-1].any()
+    assert torch.isfinite(td["next", "observation"]).all()
+
+
+def pendulum_yaml(tmp_path):
+    """A user's robot YAML (copied from hopper.yaml) of an env class backend='batched' lacks."""
+    spec = yaml.safe_load((ROBOTS_DIR / "hopper.yaml").read_text())
+    spec.pop("height_scaled")
+    spec.update(name="my_pendulum", env_id="InvertedPendulum-v5", base_xml="inverted_pendulum.xml", root_body="cart")
+    spec["parameters"] = [
+        {"name": "pole_length", "kind": "length_scale", "low": 0.5, "high": 2.0, "default": 1.0, "geoms": ["cpole"]}
+    ]
+    path = tmp_path / "my_pendulum.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def test_unsupported_robot_falls_back_to_the_gymnasium_backend(tmp_path):
+    path = pendulum_yaml(tmp_path)
+    assert supports_env_id("HalfCheetah-v5") and supports_env_id("Swimmer-v5")
+    assert not supports_env_id("InvertedPendulum-v5")
+    with pytest.raises(ValueError, match="is not supported by backend='batched'"):
+        BatchedMujocoEnv(path)  # the class itself still refuses
+    message = r"^env_id 'InvertedPendulum-v5' .* runs on backend='gymnasium' instead$"
+    with pytest.warns(UserWarning, match=message):
+        base = make_robot_env(path, num_envs=2, design=[1.5], seed=0)
+    assert isinstance(base, MujocoDesignEnv) and base.backend == "gymnasium"
+    try:  # as env=robot env.robot=<yaml> builds it: registered, then make_env with the config's nthread
+        register_robot(path)
+        with pytest.warns(UserWarning, match=message):
+            env = make_env("my_pendulum", num_envs=2, seed=0, backend="batched", nthread=2)
+        assert isinstance(env.base_env, MujocoDesignEnv)
+        check_env_specs(env)
+        td = env.rollout(5, break_when_any_done=False)
+        assert td["next", "observation"].shape == (2, 5, 4)
+    finally:
+        ENVS.pop("my_pendulum", None)
+        robot_module._LOADED.pop("my_pendulum", None)
 
 
 def test_several_designs_per_batch_share_models():

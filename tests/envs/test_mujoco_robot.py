@@ -3,6 +3,7 @@
 import shutil
 import xml.etree.ElementTree as ET
 
+import mujoco
 import numpy as np
 import pytest
 import yaml
@@ -10,7 +11,7 @@ import yaml
 from ecode.envs import get_design_space, make_env, register_robot
 from ecode.envs.mujoco import BUNDLED_ROBOTS, MorphParameter, RobotSpec, load_robot, morph_design
 from ecode.envs.mujoco import robot as robot_module
-from ecode.envs.mujoco.robot import ROBOTS_DIR
+from ecode.envs.mujoco.robot import ROBOTS_DIR, resolve_xml
 from ecode.envs.registry import ENVS
 
 SPACES = {  # name: (dim, low, high, default)
@@ -20,6 +21,8 @@ SPACES = {  # name: (dim, low, high, default)
     "ant_broken": (11, 0.1, 0.5, (0.2, 0.2) + (0.2, 0.2, 0.4) * 3),
     "humanoid": (6, 0.5, 1.5, (1.0,) * 6),
     "max_humanoid": (16, 0.5, 1.5, (1.0,) * 16),
+    "half_cheetah": (6, 0.25, 4.0, (1.0,) * 6),
+    "swimmer": (3, 0.25, 4.0, (1.0,) * 3),
 }
 
 
@@ -38,6 +41,15 @@ def test_parameter_names():
     assert get_design_space("walker2d").names[:4] == ("torso_length", "thigh_length", "leg_length", "foot_length")
     assert get_design_space("ant").names[:3] == ("leg_1_hip", "leg_1_upper", "leg_1_lower")
     assert get_design_space("max_humanoid").names[:2] == ("right_thigh_length", "right_thigh_radius")
+    assert get_design_space("half_cheetah").names == (
+        "bthigh_length",
+        "bshin_length",
+        "bfoot_length",
+        "fthigh_length",
+        "fshin_length",
+        "ffoot_length",
+    )
+    assert get_design_space("swimmer").names == ("torso_length", "mid_length", "back_length")
 
 
 def test_new_robot_from_a_copied_yaml(tmp_path):
@@ -73,6 +85,35 @@ def test_new_robot_from_a_copied_yaml(tmp_path):
     finally:
         ENVS.pop("my_hopper", None)
         robot_module._LOADED.pop("my_hopper", None)
+
+
+def test_half_cheetah_spawns_where_gymnasium_does():
+    """The default design spawns half_cheetah.xml's pose (the torso at z=0.7, every qpos 0);
+    a design spawns its lowest point as high above the floor."""
+    morphed = morph_design("half_cheetah")
+    base = mujoco.MjModel.from_xml_path(load_robot("half_cheetah").base_xml)
+    np.testing.assert_array_equal(morphed.model.body_pos, base.body_pos)
+    np.testing.assert_array_equal(morphed.init_qpos, np.zeros(9))
+    long_legs = morph_design("half_cheetah", [2.0] * 6)
+    assert long_legs.standing_height > morphed.standing_height
+    assert long_legs.model.body_mass.sum() == pytest.approx(14.0)  # half_cheetah.xml's settotalmass
+
+
+def test_swimmer_xml_is_gymnasiums_model_with_named_links():
+    """robots/swimmer.xml: gymnasium's swimmer.xml with named, non-colliding link geoms, raised onto the floor."""
+    ours = mujoco.MjModel.from_xml_path(str(ROBOTS_DIR / "swimmer.xml"))
+    theirs = mujoco.MjModel.from_xml_path(resolve_xml("swimmer.xml"))
+    for field in ("body_mass", "body_inertia", "body_quat", "geom_size", "jnt_range", "dof_armature"):
+        np.testing.assert_array_equal(getattr(ours, field), getattr(theirs, field), err_msg=field)
+    np.testing.assert_array_equal(ours.actuator_gear, theirs.actuator_gear)
+    for field in ("timestep", "density", "viscosity", "integrator"):
+        assert getattr(ours.opt, field) == getattr(theirs.opt, field), field
+    np.testing.assert_array_equal(ours.body_pos[2:], theirs.body_pos[2:])
+    assert ours.body_pos[1, 2] - theirs.body_pos[1, 2] == pytest.approx(0.1)  # the links' radius
+    links = [ours.geom(f"{name}_geom").id for name in ("torso", "mid", "back")]
+    assert (ours.geom_contype[links] == 1).all() and (ours.geom_conaffinity == 0).all()  # nothing can collide
+    np.testing.assert_array_equal(ours.geom_contype[[0]], [0])
+    assert load_robot("swimmer").base_xml == str(ROBOTS_DIR / "swimmer.xml")
 
 
 def test_length_kind_uses_its_reference():

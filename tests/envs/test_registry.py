@@ -39,7 +39,18 @@ def test_make_env_design_and_kwargs():
 
 
 def test_names_and_errors():
-    assert env_names() == ("acrobot", "ant", "ant_broken", "cartpole", "hopper", "humanoid", "max_humanoid", "walker2d")
+    assert env_names() == (
+        "acrobot",
+        "ant",
+        "ant_broken",
+        "cartpole",
+        "half_cheetah",
+        "hopper",
+        "humanoid",
+        "max_humanoid",
+        "swimmer",
+        "walker2d",
+    )
     with pytest.raises(ValueError, match="unknown env 'foo': choose from acrobot, ant, ant_broken, cartpole"):
         make_env("foo")
     with pytest.raises(ValueError, match="unknown env 'foo'"):

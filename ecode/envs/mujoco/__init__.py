@@ -1,4 +1,4 @@
-"""MuJoCo locomotion robots whose body is the design (Hopper, Walker2d, Ant, Humanoid).
+"""MuJoCo robots whose body is the design (Hopper, Walker2d, Ant, Humanoid, HalfCheetah, Swimmer).
 
 A robot is defined by a YAML file (:class:`RobotSpec`, see ``robots/``);
 :func:`morph_design` edits the base MJCF with ``mujoco.MjSpec`` and compiles

@@ -8,8 +8,9 @@ calls ``mujoco.mj_step(model, data, nstep=frame_skip)`` (and
 (``qpos``, ``qvel``, ``cfrc_ext``, ``cinert``, ...) into preallocated stacked
 arrays, then computes the observations, rewards and terminations of all
 sub-envs at once with numpy, as gymnasium's v5 env classes (``HopperEnv``,
-``Walker2dEnv``, ``AntEnv``, ``HumanoidEnv``) define them, with their
-defaults read from the installed gymnasium's signatures.
+``Walker2dEnv``, ``AntEnv``, ``HumanoidEnv``, ``HalfCheetahEnv``,
+``SwimmerEnv``) define them, with their defaults read from the installed
+gymnasium's signatures.
 
 With ``nthread > 1`` a persistent thread pool steps the sub-envs at once
 (``mj_step`` releases the GIL): each thread takes the next sub-env not yet
@@ -36,8 +37,10 @@ from concurrent.futures import ThreadPoolExecutor
 import mujoco
 import numpy as np
 from gymnasium.envs.mujoco.ant_v5 import AntEnv
+from gymnasium.envs.mujoco.half_cheetah_v5 import HalfCheetahEnv
 from gymnasium.envs.mujoco.hopper_v5 import HopperEnv
 from gymnasium.envs.mujoco.humanoid_v5 import HumanoidEnv
+from gymnasium.envs.mujoco.swimmer_v5 import SwimmerEnv
 from gymnasium.envs.mujoco.walker2d_v5 import Walker2dEnv
 from gymnasium.utils import seeding
 
@@ -45,7 +48,7 @@ from ecode.envs.mujoco.base import _UNSTABLE_IDS, MujocoEnvBase
 from ecode.envs.mujoco.gym_env import gym_base_class
 from ecode.envs.mujoco.morph import MorphedDesign
 
-__all__ = ["BatchedMujocoEnv", "supported_gym_classes"]
+__all__ = ["BatchedMujocoEnv", "supported_gym_classes", "supports_env_id"]
 
 _ALL = slice(None)
 
@@ -376,12 +379,76 @@ class _Humanoid(_Task):
         return self._finish(forward, healthy, ctrl_cost + contact)
 
 
-_TASKS = (_Hopper, _Walker2d, _Ant, _Humanoid)
+class _Unterminated(_Task):
+    """HalfCheetah and Swimmer: observation qpos[skip:] and qvel, reward forward velocity minus ctrl cost,
+    never terminated."""
+
+    scalars = (
+        "frame_skip",
+        "forward_reward_weight",
+        "ctrl_cost_weight",
+        "reset_noise_scale",
+        "exclude_current_positions_from_observation",
+    )
+    #: leading qpos entries ``exclude_current_positions_from_observation`` leaves out
+    skip: int
+
+    def position(self, model, data):
+        return data.qpos[0:1]
+
+    def obs_size(self, model):
+        return model.nq + model.nv - self.skip * int(self.kw["exclude_current_positions_from_observation"])
+
+    def observe(self, rows, out):
+        buf = self.env.buf
+        skip = self.skip if self.kw["exclude_current_positions_from_observation"] else 0
+        np.concatenate((buf["qpos"][rows, skip:], buf["qvel"][rows]), axis=1, out=out)
+
+    def reward(self, action):
+        env = self.env
+        x_velocity = (env.after[:, 0] - env.before[:, 0]) / self.dt
+        forward = self.kw["forward_reward_weight"] * x_velocity
+        # v5: reward = forward_reward - ctrl_cost; the env never terminates (only the time limit ends it)
+        return forward - self._ctrl_cost(action), np.zeros(env.num_envs, dtype=bool)
+
+
+class _HalfCheetah(_Unterminated):
+    gym_class = HalfCheetahEnv
+    skip = 1  # rootx
+
+    def initial_state(self, rng, init_qpos, init_qvel):
+        # v5's reset_model: uniform noise on qpos, Gaussian noise on qvel
+        s = self.kw["reset_noise_scale"]
+        qpos = init_qpos + rng.uniform(low=-s, high=s, size=init_qpos.size)
+        qvel = init_qvel + s * rng.standard_normal(init_qvel.size)
+        return qpos, qvel
+
+
+class _Swimmer(_Unterminated):
+    gym_class = SwimmerEnv
+    skip = 2  # slider1 and slider2 (x and y); reset noise is uniform on qpos and qvel, the default
+
+
+_TASKS = (_Hopper, _Walker2d, _Ant, _Humanoid, _HalfCheetah, _Swimmer)
 
 
 def supported_gym_classes() -> tuple[type, ...]:
     """The gymnasium v5 env classes ``backend="batched"`` reproduces."""
     return tuple(task.gym_class for task in _TASKS)
+
+
+def supports_env_id(env_id: str) -> bool:
+    """Whether ``backend="batched"`` reproduces the gymnasium env class of ``env_id``.
+
+    Raises:
+        ValueError: ``env_id`` is not a registered gymnasium ``MujocoEnv``.
+
+    Examples:
+        >>> supports_env_id("HalfCheetah-v5"), supports_env_id("InvertedPendulum-v5")
+        (True, False)
+    """
+    base = gym_base_class(env_id)
+    return any(issubclass(base, task.gym_class) for task in _TASKS)
 
 
 def _task_class(env_id: str) -> type[_Task]:
@@ -417,17 +484,20 @@ class BatchedMujocoEnv(MujocoEnvBase):
     (sub-envs with equal designs share it), stepped in one loop of
     ``mujoco.mj_step(model, data, nstep=frame_skip)``; observations,
     rewards and terminations are computed for all sub-envs at once with
-    numpy, as gymnasium's ``HopperEnv``, ``Walker2dEnv``, ``AntEnv`` and
-    ``HumanoidEnv`` (v5) compute them, including their kwargs
-    (``ctrl_cost_weight``, ``healthy_z_range``, ``include_cfrc_ext_in_observation``,
-    ``frame_skip``, ...; defaults read from the installed gymnasium). A robot
-    whose ``env_id`` is another env class raises ``ValueError``; rendering
-    kwargs raise ``ValueError`` (``default_camera_config`` is accepted and unused).
+    numpy, as gymnasium's ``HopperEnv``, ``Walker2dEnv``, ``AntEnv``,
+    ``HumanoidEnv``, ``HalfCheetahEnv`` and ``SwimmerEnv`` (v5) compute them,
+    including their kwargs (``ctrl_cost_weight``, ``healthy_z_range``,
+    ``include_cfrc_ext_in_observation``, ``frame_skip``, ...; defaults read
+    from the installed gymnasium). Built directly, a robot whose ``env_id`` is
+    another env class raises ``ValueError`` (:func:`supports_env_id` tells
+    beforehand; ``make_env`` falls back to the gymnasium backend with a
+    warning); rendering kwargs raise ``ValueError`` (``default_camera_config``
+    is accepted and unused).
 
     From the same seed (or state) and actions it reproduces the gymnasium
     backend: in ``tests/envs/test_mujoco_batched.py`` (which allows 1e-5)
     observations, rewards and terminations came out bit for bit equal for
-    all six bundled robots and random designs. Select it with
+    every bundled robot and random designs. Select it with
     ``make_env(name, ..., backend="batched")``.
 
     Args:

@@ -31,6 +31,7 @@ default design's and scales the robot's ``height_scaled`` kwargs.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import mujoco
@@ -299,7 +300,11 @@ def _cached(robot: RobotSpec) -> list:
 # ---------------------------------------------------------------------- morphing
 def _compile(spec: mujoco.MjSpec, robot: RobotSpec, design) -> mujoco.MjModel:
     try:
-        return spec.compile()
+        with warnings.catch_warnings():
+            # gymnasium's half_cheetah.xml sets the total mass; it is compiled as gymnasium compiles it, so that
+            # the default design is gymnasium's body, and the warning would repeat for every design
+            warnings.filterwarnings("ignore", message="compiler attribute 'settotalmass' is deprecated")
+            return spec.compile()
     except Exception as err:  # mujoco reports compile errors as ValueError
         raise DesignFailure(robot.name, robot.as_dict(design), f"the model does not compile: {err}") from err
 

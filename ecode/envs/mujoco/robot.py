@@ -52,7 +52,7 @@ __all__ = [
 #: Parameter kinds understood by the morphing code.
 KINDS = ("length_scale", "length", "radius_scale")
 #: Robots shipped in ``ecode/envs/mujoco/robots`` (their file stem is their env name).
-BUNDLED_ROBOTS = ("ant", "ant_broken", "hopper", "humanoid", "max_humanoid", "walker2d")
+BUNDLED_ROBOTS = ("ant", "ant_broken", "half_cheetah", "hopper", "humanoid", "max_humanoid", "swimmer", "walker2d")
 
 ROBOTS_DIR = Path(__file__).with_name("robots")
 _ROBOT_KEYS = {

@@ -1,0 +1,7 @@
+# HalfCheetah-v5 (the Coadaptation paper's env) with its 6 leg-segment lengths (thigh, shin, foot of the back and
+# front legs), scale factors in [0.25, 4]. Design space: ecode/envs/mujoco/robots/half_cheetah.yaml.
+name: half_cheetah
+budget_steps: 2_130_000
+backend: batched         # batched (native batched MuJoCo) | gymnasium (the reference: gymnasium v5 env objects); same numbers
+nthread: 2               # backend=batched: threads stepping the physics (1 on a busy machine)
+kwargs: {}

@@ -1,0 +1,7 @@
+# Swimmer-v5 (as Transform2Act's swimmer) with its 3 link lengths, scale factors in [0.25, 4].
+# Design space: ecode/envs/mujoco/robots/swimmer.yaml.
+name: swimmer
+budget_steps: 2_130_000
+backend: batched         # batched (native batched MuJoCo) | gymnasium (the reference: gymnasium v5 env objects); same numbers
+nthread: 2               # backend=batched: threads stepping the physics (1 on a busy machine)
+kwargs: {}

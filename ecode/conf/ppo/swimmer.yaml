@@ -1,0 +1,4 @@
+# PPO settings for swimmer: the MuJoCo locomotion set.
+defaults:
+  - mujoco
+  - _self_

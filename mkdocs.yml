@@ -15,7 +15,10 @@ nav:
   - Your own robot: robots.md
   - Python API: api.md
   - API reference: reference.md
-  - Reproducing the paper: results.md
+  - Reproducing the paper:
+      - results/index.md
+      - Table 2: results/table2/index.md
+      - Rerun plan: results/PLAN.md
   - Performance: performance.md
   - Reliability: reliability.md
 markdown_extensions:

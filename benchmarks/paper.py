@@ -44,6 +44,7 @@ TABLES = {
         ],
         "tables": ["table2", "table4"],
         "reads": [],
+        "title": "Table 2: final return of six methods on six envs (with Table 4's wall times)",
     },
     "table3": {
         "sweeps": [
@@ -52,11 +53,13 @@ TABLES = {
         ],
         "tables": ["table3"],
         "reads": ["table2"],  # its 2.13M column is Table 2's CartPole runs
+        "title": "Table 3: CartPole's pole length per budget",
     },
     "constrained_design": {
         "sweeps": [f"env=ant_broken {MAIN_METHODS} seed=range(0,3)"],
         "tables": ["table2", "table4"],
         "reads": [],
+        "title": "Constrained design: Ant with a broken leg",
     },
     "scalability": {
         "sweeps": [
@@ -65,6 +68,7 @@ TABLES = {
         ],
         "tables": ["table2", "table4"],
         "reads": [],
+        "title": "Scalability: MaxHumanoid's 16 design parameters",
     },
 }
 
@@ -96,6 +100,10 @@ def report_command(table: str) -> list[str]:
         "--collect",
         str(page),
         *(["--also", *reads] if reads else []),
+        "--title",
+        spec["title"],
+        "--command",
+        f"python -m benchmarks.paper {table}",
         "--tables",
         *spec["tables"],
         "--out",

@@ -25,6 +25,7 @@ import argparse
 import json
 import math
 import os
+import shlex
 import statistics
 import sys
 from collections.abc import Iterable, Sequence
@@ -231,14 +232,14 @@ TABLES = ("table2", "table3", "table4")
 BOOTSTRAP_SAMPLES = 2000
 
 
-def report(runs: list[Run], tables: Sequence[str] = TABLES) -> str:
-    """The markdown report of ``runs``: the parts of :data:`TABLES` named in ``tables``."""
+def report(runs: list[Run], tables: Sequence[str] = TABLES, title: str = "ecode results") -> str:
+    """The markdown report of ``runs``: the parts of :data:`TABLES` named in ``tables``, under ``title``."""
     unknown = sorted(set(tables) - set(TABLES))
     if unknown:
         raise ValueError(f"tables {', '.join(unknown)} unknown: choose from {', '.join(TABLES)}")
     groups = _group(runs)
     lines = [
-        "# ecode results",
+        f"# {title}",
         "",
         f"{len(runs)} runs. Final return: deterministic episodes of each run's best design "
         "(under the policy of its best trial unless the run set `final_policy=last`); mean ± standard error "
@@ -428,6 +429,9 @@ def wall_time_table(groups) -> list[str]:
     lines = [
         "## Wall time per run (Table 4)",
         "",
+        "Search time per run as the run measured it (`search_wall_time_s`). A run that shared its machine with other "
+        "work took longer than it would alone: read such times as upper bounds.",
+        "",
         "| env | scheduler | budget | runs | minutes per run (mean ± SE) | paper ECoDe (64 cores) |",
         "|---|---|---|---|---|---|",
     ]
@@ -492,6 +496,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument(
         "--also", nargs="+", default=[], help="more run dirs or collected runs to report (not collected)"
     )
+    parser.add_argument("--title", default="ecode results", help="the report's title")
+    parser.add_argument("--command", help="the command the report says produced it (default: this one)")
     parser.add_argument("--tables", nargs="+", default=list(TABLES), help=f"parts to write ({', '.join(TABLES)})")
     args = parser.parse_args(argv)
     try:
@@ -500,7 +506,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         if args.collect and args.dirs:
             collect(args.dirs, args.collect)
         runs = find_runs([args.collect] if args.collect else args.dirs) + (find_runs(args.also) if args.also else [])
-        text = report(runs, args.tables)
+        text = report(runs, args.tables, args.title)
         if args.plots:
             from ecode.plots import plot_all
 
@@ -514,7 +520,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     except ValueError as error:
         print(f"ecode.report: error: {error}", file=sys.stderr)
         sys.exit(2)
-    write_markdown(text, " ".join(["python -m ecode.report", *(argv if argv is not None else sys.argv[1:])]), args.out)
+    given = argv if argv is not None else sys.argv[1:]
+    command = args.command or shlex.join(["python", "-m", "ecode.report", *given])
+    write_markdown(text, command, args.out)
 
 
 def write_markdown(text: str, command: str, out: str | None) -> None:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -29,6 +30,7 @@ import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from ecode import headless_gl
 from ecode.checkpoint import load_checkpoint
 from ecode.envs import get_design_space, make_env
 from ecode.envs.mujoco import register_robot
@@ -164,6 +166,22 @@ def spawn_qpos(base, index: int = 0) -> np.ndarray:
     return base.mj_model(index).qpos0.copy()
 
 
+def check_gl_backend() -> None:
+    """Raises RuntimeError where MuJoCo's renderer would abort the process: on Linux without a display, when
+    MuJoCo was imported before ``ecode`` could set ``MUJOCO_GL`` (TorchRL imports it with ``torchrl.envs``) and
+    so chose GLFW, which needs a window."""
+    import mujoco.gl_context
+
+    backend = getattr(mujoco.gl_context.GLContext, "__module__", "")
+    if backend == "mujoco.glfw" and headless_gl(
+        sys.platform, {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    ):
+        raise RuntimeError(
+            "MuJoCo was imported before ecode and chose GLFW, which needs a display: import ecode first, or set "
+            "MUJOCO_GL=egl before Python starts"
+        )
+
+
 class MujocoCamera:
     """Renders sub-env ``index`` of a MuJoCo design env from a camera that follows the robot.
 
@@ -184,6 +202,7 @@ class MujocoCamera:
     def __init__(self, base, index: int = 0, size: tuple[int, int] = SIZE):
         import mujoco
 
+        check_gl_backend()
         self.base, self.index = base, index
         model = base.mj_model(index)
         self.renderer = mujoco.Renderer(model, size[1], size[0])

@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 import torch
 
+import ecode  # noqa: F401 - first, so that MUJOCO_GL is set before any test module's torchrl imports MuJoCo
+
 torch.set_num_threads(1)
 
 

@@ -189,3 +189,17 @@ def test_cartpole_pole_is_drawn_large_whatever_its_length(pole_length):
     env.reset()
     rows = np.flatnonzero(_coloured(draw_classic("cartpole", env.base_env)).any(axis=1))
     assert rows[0] > 0 and (rows[-1] - rows[0]) / SIZE[1] > 0.6
+
+
+def test_mujoco_imported_before_ecode_without_a_display_is_a_clear_error_not_an_abort():
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")}
+    probe = "import torchrl.envs\nfrom ecode.render import check_gl_backend\ncheck_gl_backend()"
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True)
+    if sys.platform.startswith("linux"):
+        assert out.returncode == 1 and "import ecode first, or set MUJOCO_GL=egl" in out.stderr
+    else:
+        assert out.returncode == 0, out.stderr

@@ -278,10 +278,11 @@ def test_a_kill_inside_a_long_rung_loses_at_most_one_iteration_and_the_run_ends_
     out = cli(*LONG_RUNG, "checkpoint_interval_s=1000", f"hydra.run.dir={reference_dir}")  # no progress checkpoints
     assert out.returncode == 0, out.stderr
     run_dir = tmp_path / "killed"
-    # inside the first rung (two designs, 2 x 4 sub-envs x 32 steps an iteration), then inside the last one
-    kept = [kill_inside_a_group(run_dir, 0, frames=4 * 512), kill_inside_a_group(run_dir, 5, frames=3 * 256)]
-    assert kept[0] >= 4 * 512 and kept[1] >= 3 * 256
+    # inside the first rung, after at least 4 of its 19 iterations (two designs, 2 x 4 sub-envs x 32 steps each);
+    # kills between rungs and repeated kills are test_killed_and_resumed_runs_end_identical's
+    kept = kill_inside_a_group(run_dir, 0, frames=4 * 512)
+    assert kept >= 4 * 512
     out = cli(*LONG_RUNG, "checkpoint_interval_s=0", f"hydra.run.dir={run_dir}")
     assert out.returncode == 0, out.stderr
-    assert f"the trials in progress go on after {kept[1]} of their env steps" in out.stdout + out.stderr
+    assert f"the trials in progress go on after {kept} of their env steps" in out.stdout + out.stderr
     assert outcome(run_dir) == outcome(reference_dir)

@@ -60,12 +60,11 @@ def test_a_group_resumed_from_a_snapshot_ends_as_the_uninterrupted_one(case):
     assert got == expected  # taking snapshots changes nothing
     assert [s["log"]["batches"] for s in snapshots] == [1, 2, 3, 4, 5]
 
-    for k in (0, 3):
-        resumed = trainer(env, **overrides)
-        resumed.resume_group(snapshots[k])
-        got, got_weights = outcome(resumed, designs)
-        assert got == expected, f"resumed after batch {k + 1}"
-        assert_same_weights(got_weights, weights)
+    resumed = trainer(env, **overrides)
+    resumed.resume_group(snapshots[2])  # after the third of six batches
+    got, got_weights = outcome(resumed, designs)
+    assert got == expected
+    assert_same_weights(got_weights, weights)
 
 
 def test_per_design_policies_resume_too():

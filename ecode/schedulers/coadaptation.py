@@ -28,21 +28,23 @@ def particle_swarm(
     objective: Callable[[np.ndarray], np.ndarray],
     dim: int,
     rng: np.random.Generator,
-    particles: int = 32,
-    iterations: int = 30,
-    inertia: float = 0.7,
-    cognitive: float = 1.5,
-    social: float = 1.5,
+    particles: int = 700,
+    iterations: int = 250,
+    inertia: float = 0.9,
+    cognitive: float = 0.5,
+    social: float = 0.3,
 ) -> np.ndarray:
     """Maximises ``objective`` (a batch ``[particles, dim]`` -> ``[particles]``) over ``[-1, 1]^dim``.
 
     Global-best particle swarm optimisation with positions clipped to the box;
     written here because scipy's optimisers are not a dependency of the
-    search (and have no swarm).
+    search (and have no swarm). The defaults are those of Coadaptation's own
+    code (pyswarms' ``GlobalBestPSO`` with 700 particles, 250 iterations,
+    ``w=0.9, c1=0.5, c2=0.3``).
 
     Examples:
         >>> rng = np.random.default_rng(0)
-        >>> x = particle_swarm(lambda u: -((u - 0.25) ** 2).sum(-1), 2, rng)
+        >>> x = particle_swarm(lambda u: -((u - 0.25) ** 2).sum(-1), 2, rng, particles=32, iterations=30)
         >>> bool(np.abs(x - 0.25).max() < 1e-2)
         True
     """
@@ -79,13 +81,15 @@ class Coadaptation(Scheduler):
             (about HyperBand's budget).
         initial_random: uniform designs before the first optimised one.
         particles, iterations: the particle swarm's size and steps.
+        inertia, cognitive, social: the swarm's velocity weights (``w``, ``c1``, ``c2``); the defaults are
+            Coadaptation's own (see :func:`particle_swarm`).
         max_resource, eta: only used for the default ``n_trials``.
         seed: seed of the draws and the swarm.
 
     Examples:
         >>> from types import SimpleNamespace
         >>> space = SimpleNamespace(names=("x",), low=(0.0,), high=(1.0,))
-        >>> search = Coadaptation(space, resource=1, n_trials=6, seed=0)
+        >>> search = Coadaptation(space, resource=1, n_trials=6, particles=32, iterations=30, seed=0)
         >>> search.value_fn = lambda designs, start: [-abs(d[0] - 0.3) for d in designs]
         >>> while (trial := search.ask()) is not None:
         ...     search.tell(trial, -abs(trial.design[0] - 0.3))
@@ -103,8 +107,11 @@ class Coadaptation(Scheduler):
         resource: int = 9,
         n_trials: int | None = None,
         initial_random: int = 3,
-        particles: int = 32,
-        iterations: int = 30,
+        particles: int = 700,
+        iterations: int = 250,
+        inertia: float = 0.9,
+        cognitive: float = 0.5,
+        social: float = 0.3,
         max_resource: int = 27,
         eta: int = 3,
         seed: int = 0,
@@ -119,6 +126,10 @@ class Coadaptation(Scheduler):
         self.initial_random = check_int(initial_random, "initial_random", 1)
         self.particles = check_int(particles, "particles", 2)
         self.iterations = check_int(iterations, "iterations", 1)
+        for name, value in (("inertia", inertia), ("cognitive", cognitive), ("social", social)):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value < 10:
+                raise ValueError(f"{name}={value!r} is invalid: must be a number in [0, 10)")
+        self.inertia, self.cognitive, self.social = float(inertia), float(cognitive), float(social)
         self.value_fn: ValueFn | None = None
         super().__init__(space, [(k, [(1, self.resource)]) for k in range(self.n_trials_total)], seed=seed)
 
@@ -140,7 +151,16 @@ class Coadaptation(Scheduler):
         def objective(u: np.ndarray) -> np.ndarray:
             return np.asarray(self.value_fn(self._from_box(u), start), dtype=float)
 
-        best = particle_swarm(objective, len(self._names), self._rng, self.particles, self.iterations)
+        best = particle_swarm(
+            objective,
+            len(self._names),
+            self._rng,
+            self.particles,
+            self.iterations,
+            self.inertia,
+            self.cognitive,
+            self.social,
+        )
         return self._from_box(best[None])
 
     def _config(self) -> dict[str, Any]:
@@ -149,5 +169,6 @@ class Coadaptation(Scheduler):
             "initial_random": self.initial_random,
             "particles": self.particles,
             "iterations": self.iterations,
+            "swarm_weights": [self.inertia, self.cognitive, self.social],
         }
         return config

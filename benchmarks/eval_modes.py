@@ -2,13 +2,15 @@
 
 Usage:
     python benchmarks/eval_modes.py RUN_DIR [RUN_DIR ...] [--labels A B ...] [--episodes 50]
-                                    [--out benchmarks/results/hopper_eval_modes]
+                                    [--policy best|last] [--out benchmarks/results/hopper_eval_modes]
 
 A run's ``final_return_mean`` comes from deterministic episodes (the mode of the policy's action distribution),
 its ``best_score`` from the training episodes of the best trial, whose actions were sampled. For each run this
 plays ``--episodes`` episodes of the best design under ``best_policy.pt`` both ways, from the same start states,
 and writes the returns and episode lengths beside the run's own two numbers (markdown and JSON). ``--labels``
 names the group of each run dir (say the setting it was run with); a mean per group ends the table.
+``--policy last`` plays the run's final policy (``policy.pt``: the shared UPN, or the best design's own policy)
+instead of the one kept when the best trial ended.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from ecode.render import load_best_policy
 from ecode.report import mean_se
+from ecode.upn.trainer import SHARED_KEY
 
 MODES = {"mode": ExplorationType.DETERMINISTIC, "sampled": ExplorationType.RANDOM}
 
@@ -55,13 +58,26 @@ def play(env, actor, episodes: int, mode: ExplorationType, seed: int) -> tuple[l
     return total.tolist(), length.tolist(), scale / steps if steps else float("nan")
 
 
-def evaluate_run(run_dir: str, episodes: int, seed: int) -> dict:
+def last_weights(run_dir: str, summary: dict) -> dict:
+    """The actor weights of the run's final policy of its best design (``policy.pt``)."""
+    policies = torch.load(Path(run_dir) / "policy.pt", weights_only=False)["policies"]
+    if summary["policy_mode"] == "shared":
+        return policies[SHARED_KEY]["actor"]
+    trials = [json.loads(line) for line in (Path(run_dir) / "trials.jsonl").read_text().splitlines()]
+    best = next(t for t in trials if t["trial_id"] == summary["best_trial"])
+    return policies[best["config_id"]]["actor"]
+
+
+def evaluate_run(run_dir: str, episodes: int, seed: int, policy: str = "best") -> dict:
     summary, _, env, actor = load_best_policy(run_dir, num_envs=episodes, seed=seed)
+    if policy == "last":
+        actor.load_state_dict(last_weights(run_dir, summary))
     row = {
         "run": str(run_dir),
         "seed": summary["seed"],
         "best_score": summary["best_score"],
         "final_return_mean": summary["final_return_mean"],
+        "policy": policy,
     }
     for name, mode in MODES.items():
         returns, lengths, scale = play(env, actor, episodes, mode, seed)
@@ -77,7 +93,7 @@ def evaluate_run(run_dir: str, episodes: int, seed: int) -> dict:
 
 def to_markdown(rows: list[dict], labels: list[str], episodes: int, command: str) -> str:
     lines = [
-        "# Best policies: mode actions against sampled actions",
+        f"# {'Best' if rows[0]['policy'] == 'best' else 'Final'} policies: mode actions against sampled actions",
         "",
         f"Produced by `{command}`.",
         "",
@@ -107,9 +123,10 @@ def to_markdown(rows: list[dict], labels: list[str], episodes: int, command: str
             mean_se([r["best_score"] for r in group]),
             mean_se([r["mode"]["return_mean"] for r in group]),
             mean_se([r["sampled"]["return_mean"] for r in group]),
-            mean_se([r["sampled"]["action_scale"] for r in group]),
         ]
-        text = ["{:.1f} ± {:.1f}".format(*c) for c in cells[:3]] + ["{:.3f} ± {:.3f}".format(*cells[3])]
+        scales = [r["sampled"]["action_scale"] for r in group]
+        text = ["{:.1f} ± {:.1f}".format(*c) for c in cells]
+        text.append("{:.3f} ± {:.3f}".format(*mean_se(scales)) if all(s == s for s in scales) else "–")  # NaN: discrete
         lines.append(f"| {label} | {len(group)} | " + " | ".join(text) + " |")
     return "\n".join(lines) + "\n"
 
@@ -120,6 +137,7 @@ def main(argv=None) -> None:
     parser.add_argument("--labels", nargs="+", help="one group label per run dir (default: all one group)")
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=12345, help="seed of the start states")
+    parser.add_argument("--policy", choices=("best", "last"), default="best", help="the kept policy or the final one")
     parser.add_argument("--out", help="path stem for .md and .json (default: print only)")
     args = parser.parse_args(argv)
     labels = args.labels or ["runs"] * len(args.runs)
@@ -130,7 +148,7 @@ def main(argv=None) -> None:
     torch.set_num_threads(1)
     rows = []
     for run in args.runs:
-        rows.append(evaluate_run(run, args.episodes, args.seed))
+        rows.append(evaluate_run(run, args.episodes, args.seed, args.policy))
         print(json.dumps(rows[-1]), flush=True)
     command = "python benchmarks/eval_modes.py " + " ".join(sys.argv[1:] if argv is None else argv)
     text = to_markdown(rows, labels, args.episodes, command)

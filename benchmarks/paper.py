@@ -113,6 +113,13 @@ def report_command(table: str) -> list[str]:
     ]
 
 
+def run_step(command: list[str], dry_run: bool, check: bool = True) -> None:
+    """Prints ``command`` as a user would type it, then runs it from the repository root (unless ``dry_run``)."""
+    print(shlex.join(["python", *command[1:]]), flush=True)
+    if not dry_run:
+        subprocess.run(command, cwd=ROOT, check=check)
+
+
 README = ROOT / "README.md"
 HEADLINE = ("<!-- headline table: python -m benchmarks.paper table2 writes it -->", "<!-- end of headline table -->")
 
@@ -137,14 +144,12 @@ def main(argv=None) -> None:
     parser.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     parser.add_argument("--extra", nargs="*", default=[], help="overrides added to every run (speed only)")
     args = parser.parse_args(argv)
-    sweeps = [] if args.report_only else TABLES[args.table]["sweeps"]
-    steps = [step for sweep in sweeps for step in (sweep_command(args.table, sweep, args.extra), None)] or [None]
-    for step in steps:
-        step = step or report_command(args.table)  # after each sweep, the page from the runs finished so far
-        print(shlex.join(["python", *step[1:]]), flush=True)
-        if not args.dry_run:
-            # a sweep that stops on a run's error still leaves its finished runs to collect
-            subprocess.run(step, cwd=ROOT, check=step[2] == "ecode.report")
+    for sweep in [] if args.report_only else TABLES[args.table]["sweeps"]:
+        # a sweep that stops on a run's error still leaves its finished runs to collect
+        run_step(sweep_command(args.table, sweep, args.extra), args.dry_run, check=False)
+        run_step(report_command(args.table), args.dry_run)  # the page from the runs finished so far
+    if args.report_only:
+        run_step(report_command(args.table), args.dry_run)
     if args.table == "table2" and not args.dry_run:
         write_headline()
 

@@ -264,10 +264,15 @@ def _schedulers(groups) -> list[str]:
     return [s for s in SCHEDULERS if s in present] + sorted(present - set(SCHEDULERS))
 
 
+def _main_budget(groups, env: str, scheduler: str) -> int | None:
+    """``scheduler``'s largest budget on ``env`` (the env's main table), None without runs."""
+    return max((b for (e, s, b) in groups if e == env and s == scheduler), default=None)
+
+
 def _main_finals(groups, env: str, scheduler: str) -> list[float]:
     """Final returns of ``scheduler`` on ``env`` at its largest budget (the env's main table)."""
-    budgets = sorted(b for (e, s, b) in groups if e == env and s == scheduler)
-    return _finals(groups[(env, scheduler, budgets[-1])]) if budgets else []
+    budget = _main_budget(groups, env, scheduler)
+    return [] if budget is None else _finals(groups[(env, scheduler, budget)])
 
 
 def final_return_table(groups) -> list[str]:
@@ -277,10 +282,10 @@ def final_return_table(groups) -> list[str]:
     for scheduler in _schedulers(groups):
         cells = []
         for env in envs:
-            budgets = sorted(b for (e, s, b) in groups if e == env and s == scheduler)
-            finals = _finals(groups[(env, scheduler, budgets[-1])]) if budgets else []
+            finals = _main_finals(groups, env, scheduler)
             paper = PAPER_FINAL_RETURN.get(scheduler, {}).get(env)
-            cell = f"{_fmt(mean_se(finals))} (n={len(finals)}, {_budget(budgets[-1])})" if finals else "–"
+            cell = f"{_fmt(mean_se(finals))} (n={len(finals)}, {_budget(_main_budget(groups, env, scheduler))})"
+            cell = cell if finals else "–"
             cells.append(cell + (f"; paper {_fmt(paper)}" if paper else ""))
         lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
     return [*lines, ""]

@@ -143,6 +143,7 @@ class PPOTrainer:
         self.checkpoint_interval_s = 60.0
         self._resume: dict | None = None  # a progress snapshot the next matching trial group goes on from
         self._depth = 0  # nested train_many calls (a failure's retries run inside the group they retry)
+        self._last_checkpoint = 0.0  # when the running group last checkpointed (or started)
         self._policies: dict[Hashable, PPOPolicy] = {}
         self._start_states = None  # design_values' last (start design, states) and their reset
         self._worker: CollectorProcess | None = None  # ppo.overlap's collector process
@@ -291,6 +292,7 @@ class PPOTrainer:
                 start -= self._restore(resume, policy, log, stats, source)
             progress = None
             if self._depth == 1 and self.on_checkpoint is not None:
+                self._last_checkpoint = start
                 progress = functools.partial(self._checkpoint, group, policy, log, stats, source, start, iterations)
             self.learn(source, policy, log, stats, progress)
         except DesignFailure as err:
@@ -373,17 +375,18 @@ class PPOTrainer:
 
     # -- checkpoints inside a trial group ------------------------------------------
     def _checkpoint(self, group: dict, policy, log: EpisodeLog, stats: LearnStats, source, start, iterations) -> None:
-        """Hands :attr:`on_checkpoint` the group's progress when ``checkpoint_interval_s`` has passed since the
-        group's last checkpoint (or its start), unless the group is at its end (the run loop checkpoints that)."""
+        """Hands :attr:`on_checkpoint` the group's progress (``group`` is its :data:`GROUP_KEYS`) when
+        ``checkpoint_interval_s`` has passed since its last checkpoint (or its start), unless the group is at its
+        end (the run loop checkpoints that)."""
         now = time.perf_counter()
-        if log.batches >= iterations or now - group.get("_last", start) < self.checkpoint_interval_s:
+        if log.batches >= iterations or now - self._last_checkpoint < self.checkpoint_interval_s:
             return
         snapshot = source.snapshot()
         if snapshot is None:  # a source that cannot say where it stands (TorchRL's collector)
             return
         self.on_checkpoint(
             {
-                **{key: group[key] for key in GROUP_KEYS},
+                **group,
                 "policy": policy.state_dict(),
                 "rng": rng_state(),
                 "log": log.state_dict(),
@@ -392,7 +395,7 @@ class PPOTrainer:
                 "elapsed_s": now - start,
             }
         )
-        group["_last"] = time.perf_counter()
+        self._last_checkpoint = time.perf_counter()
 
     def resume_group(self, progress: dict) -> None:
         """Makes the next :meth:`train_many` of the same designs, steps and keys go on from ``progress`` (what
@@ -403,10 +406,10 @@ class PPOTrainer:
         resume, self._resume = self._resume, None
         if resume is None:
             return None
-        saved, asked = {key: resume[key] for key in GROUP_KEYS}, {key: group[key] for key in GROUP_KEYS}
-        if saved != asked:
+        saved = {key: resume[key] for key in GROUP_KEYS}
+        if saved != group:
             raise ValueError(
-                f"the checkpointed trial group ({saved}) is not the one the run asks for ({asked}): "
+                f"the checkpointed trial group ({saved}) is not the one the run asks for ({group}): "
                 "the checkpoint is of another run"
             )
         return resume

@@ -72,6 +72,14 @@ _RENDER_KWARGS = frozenset({"render_mode", "width", "height", "camera_id", "came
 
 
 # ---------------------------------------------------------------------- robot classes
+def uniform_qpos_normal_qvel(scale: float, rng, init_qpos: np.ndarray, init_qvel: np.ndarray):
+    """``(qpos, qvel)`` of a reset as gymnasium's v5 Ant and HalfCheetah draw it: uniform noise in
+    ``[-scale, scale]`` on the pose, Gaussian noise of std ``scale`` on the velocities."""
+    qpos = init_qpos + rng.uniform(low=-scale, high=scale, size=init_qpos.size)
+    qvel = init_qvel + scale * rng.standard_normal(init_qvel.size)
+    return qpos, qvel
+
+
 class _Task:
     """The v5 rules of one gymnasium env class, over the stacked fields of all sub-envs.
 
@@ -285,10 +293,7 @@ class _Ant(_Task):
         return self._finish(forward, healthy, self._ctrl_cost(action) + contact)
 
     def initial_state(self, rng, init_qpos, init_qvel):
-        s = self.kw["reset_noise_scale"]
-        qpos = init_qpos + rng.uniform(low=-s, high=s, size=init_qpos.size)
-        qvel = init_qvel + s * rng.standard_normal(init_qvel.size)
-        return qpos, qvel
+        return uniform_qpos_normal_qvel(self.kw["reset_noise_scale"], rng, init_qpos, init_qvel)
 
 
 class _Humanoid(_Task):
@@ -417,11 +422,7 @@ class _HalfCheetah(_Unterminated):
     skip = 1  # rootx
 
     def initial_state(self, rng, init_qpos, init_qvel):
-        # v5's reset_model: uniform noise on qpos, Gaussian noise on qvel
-        s = self.kw["reset_noise_scale"]
-        qpos = init_qpos + rng.uniform(low=-s, high=s, size=init_qpos.size)
-        qvel = init_qvel + s * rng.standard_normal(init_qvel.size)
-        return qpos, qvel
+        return uniform_qpos_normal_qvel(self.kw["reset_noise_scale"], rng, init_qpos, init_qvel)
 
 
 class _Swimmer(_Unterminated):

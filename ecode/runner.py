@@ -462,6 +462,11 @@ def run(cfg: DictConfig, run_dir: str | Path, settings: str = "") -> dict:
     start = time.perf_counter()
     if cfg.final_policy not in FINAL_POLICIES:
         raise ValueError(f"final_policy={cfg.final_policy!r} is invalid: choose from {', '.join(FINAL_POLICIES)}")
+    if not cfg.checkpoint_interval_s >= 0:
+        raise ValueError(
+            f"checkpoint_interval_s={cfg.checkpoint_interval_s} is invalid: must be seconds >= 0 "
+            "(0: after every PPO iteration)"
+        )
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(int(cfg.torch_threads))

@@ -38,6 +38,7 @@ def assert_one_line_error(out, *fragments):
         (["env=robot", "env.robot=/no/such.yaml"], ["/no/such.yaml"]),
         (["logger=foo"], ["logger=foo is unknown", "csv, tensorboard, wandb, mlflow"]),
         (["final_policy=first"], ["final_policy='first' is invalid", "best, last"]),
+        (["checkpoint_interval_s=-1"], ["checkpoint_interval_s=-1.0 is invalid", "seconds >= 0"]),
         (["resume=/nonexistent/run"], ["resume=/nonexistent/run is invalid", "checkpoint.pt"]),
     ],
 )

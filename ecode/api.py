@@ -127,7 +127,8 @@ def run(
     Examples:
         >>> import tempfile
         >>> tiny = ["scheduler.search.max_resource=3", "ppo.num_envs=2", "ppo.frames_per_batch=64",
-        ...         "ppo.min_steps_per_env=32", "budget.total_steps=1600", "final_eval_episodes=2", "logger="]
+        ...         "ppo.min_steps_per_env=32", "budget.total_steps=1600", "ppo.score=train", "final_eval_episodes=2",
+        ...         "logger="]
         >>> result = run("cartpole", seed=0, overrides=tiny, run_dir=tempfile.mkdtemp())
         >>> sorted(result.best_design), len(result.trials) > 0, result.final_return is not None
         (['pole_length'], True, True)

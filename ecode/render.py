@@ -38,6 +38,8 @@ from ecode.upn import PPOConfig, make_upn
 
 __all__ = [
     "FILL",
+    "FRAME_INTERVAL_S",
+    "GIF_COLORS",
     "SIZE",
     "MujocoCamera",
     "camera_angles",
@@ -46,6 +48,8 @@ __all__ = [
     "fit_view",
     "format_value",
     "frame_source",
+    "frame_stride",
+    "gif_frames",
     "load_best_policy",
     "main",
     "render_run",
@@ -304,6 +308,27 @@ def draw_classic(env_name: str, base, index: int = 0, size: tuple[int, int] = SI
     return np.asarray(image)
 
 
+#: simulated seconds between a GIF's frames, which it also shows each for, so that it plays in real time
+FRAME_INTERVAL_S = 0.04
+
+
+def frame_stride(base) -> int:
+    """Env steps between a GIF's frames: those nearest :data:`FRAME_INTERVAL_S` of simulated time, at least one.
+
+    Examples:
+        >>> from ecode.envs import make_env
+        >>> frame_stride(make_env("cartpole").base_env)  # tau = 0.02 s per step
+        2
+    """
+    return max(1, round(FRAME_INTERVAL_S / _step_seconds(base)))
+
+
+def _step_seconds(base) -> float:
+    if hasattr(base, "control_dt"):
+        return base.control_dt(0)
+    return float(getattr(base, "tau", None) or base.dt)  # CartPole's and Acrobot's step lengths
+
+
 def frame_source(env_name: str, env):
     """A function of no arguments that draws sub-env 0 of ``env`` (a design env, or a transformed one) as a
     ``[240, 320, 3]`` uint8 array: a :class:`MujocoCamera` for MuJoCo robots, else :func:`draw_classic`."""
@@ -379,12 +404,25 @@ def designs_image(env_name: str, designs: dict, env_kwargs: dict | None = None):
     return image
 
 
+def _run_config(run_dir: Path) -> dict:
+    """The run's config: from its checkpoint, or from the config Hydra saved beside it (a run kept without its
+    checkpoint, such as the docs' example run, still renders)."""
+    if (run_dir / "checkpoint.pt").exists():
+        return load_checkpoint(run_dir / "checkpoint.pt")["config"]
+    hydra_config = run_dir / ".hydra" / "config.yaml"
+    if not hydra_config.exists():
+        raise ValueError(f"{run_dir} holds neither checkpoint.pt nor .hydra/config.yaml: its config is unknown")
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(OmegaConf.load(hydra_config), resolve=True)
+
+
 def _load_run(run_dir: Path) -> tuple[dict, dict, dict]:
     summary_path = run_dir / "summary.json"
     if not summary_path.exists():
         raise ValueError(f"{run_dir} holds no summary.json: render a finished run")
     summary = json.loads(summary_path.read_text())
-    config = load_checkpoint(run_dir / "checkpoint.pt")["config"]
+    config = _run_config(run_dir)
     weights_path = run_dir / "best_policy.pt"
     if not weights_path.exists():
         raise ValueError(f"{run_dir} holds no best_policy.pt (written by runs of this ecode version)")
@@ -414,12 +452,28 @@ def load_best_policy(run_dir: str | Path, num_envs: int = 1, seed: int = 0):
     return summary, config, env, actor
 
 
-def render_run(
-    run_dir: str | Path, out_dir: str | Path | None = None, max_steps: int | None = None, every: int = 2
-) -> tuple[Path, Path]:
-    """Writes ``best_design.gif`` and ``designs.png`` for a finished run; returns their paths."""
+#: colours of a GIF's one palette
+GIF_COLORS = 64
+
+
+def gif_frames(frames: list[np.ndarray], colors: int = GIF_COLORS) -> list:
+    """Pillow images of ``frames`` on one palette of ``colors``, taken from a sample of them, without dithering:
+    dithered pixels change from frame to frame, so they would make the GIF several times larger."""
     from PIL import Image
 
+    sample = np.concatenate(frames[:: max(1, len(frames) // 8)], axis=0)
+    palette = Image.fromarray(sample).quantize(colors=colors, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    return [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+
+
+def render_run(
+    run_dir: str | Path, out_dir: str | Path | None = None, max_steps: int | None = None, every: int | None = None
+) -> tuple[Path, Path]:
+    """Writes ``best_design.gif`` and ``designs.png`` for a finished run; returns their paths.
+
+    The GIF keeps a frame every ``every`` env steps (default :func:`frame_stride`) and shows each for as long as
+    those steps take in simulated time, so that it plays in real time.
+    """
     run_dir = Path(run_dir)
     out = Path(out_dir) if out_dir is not None else run_dir
     out.mkdir(parents=True, exist_ok=True)
@@ -428,6 +482,7 @@ def render_run(
     space = get_design_space(name)
     design = [summary["best_design"][p] for p in space.names]
     frame = frame_source(name, env)
+    every = every or frame_stride(env.base_env)
     steps = max_steps or int(env.base_env.max_episode_steps)
     td = env.reset()
     frames = [frame()]
@@ -443,8 +498,9 @@ def render_run(
     if hasattr(frame, "close"):
         frame.close()
     gif = out / "best_design.gif"
-    images = [Image.fromarray(f) for f in frames]
-    images[0].save(gif, save_all=True, append_images=images[1:], duration=40 * every, loop=0)
+    images = gif_frames(frames)
+    duration_ms = round(1000 * every * _step_seconds(env.base_env))
+    images[0].save(gif, save_all=True, append_images=images[1:], duration=duration_ms, loop=0, optimize=True)
     kwargs = dict(config["env"].get("kwargs") or {})
     png = out / "designs.png"
     designs_image(name, {"default": list(space.default), "found": design}, kwargs).save(png)

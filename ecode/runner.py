@@ -99,7 +99,11 @@ def build(cfg: DictConfig):
             )
         scheduler.value_fn = trainer.design_values
     spu = steps_per_unit(
-        int(cfg.budget.total_steps), scheduler.total_resource, scheduler.min_resource, trainer.min_trial_steps
+        int(cfg.budget.total_steps),
+        scheduler.total_resource,
+        scheduler.min_resource,
+        trainer.min_trial_steps,
+        min_trial_reason=trainer.min_trial_reason,
     )
     return space, scheduler, trainer, spu
 

@@ -5,7 +5,8 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-# A schedule of 12 resource units (M=3, eta=3) and 64-frame PPO batches: a whole search in seconds.
+# A schedule of 12 resource units (M=3, eta=3) and 64-frame PPO batches: a whole search in seconds. Trials are
+# scored on their training episodes, as a 500-step evaluation episode (CartPole's default score) would not fit.
 TINY = [
     "scheduler.search.max_resource=3",
     "ppo.num_envs=2",
@@ -17,6 +18,7 @@ TINY = [
     "final_eval_episodes=2",
     "progress=false",
     "ppo.compile=false",
+    "ppo.score=train",
 ]  # compiling is tested on its own (tests/upn/test_trainer.py)
 
 

@@ -30,6 +30,7 @@ PPO = [
     "ppo.minibatch_size=32",
     "ppo.epochs=1",
     "budget.total_steps=1200",
+    "ppo.score=train",  # a 500-step evaluation episode (CartPole's default score) would not fit
     "final_eval_episodes=2",
     "progress=false",
     "logger=",

@@ -83,11 +83,20 @@ def test_multirun_sweeps_seeds_and_schedulers(tmp_path):
     ]
 
 
-def test_budget_too_small_states_the_minimum(tmp_path):
-    out = cli(f"hydra.run.dir={tmp_path}", *TINY[:-2], "budget.total_steps=500")
+@pytest.mark.parametrize(
+    "score, minimum, reason",
+    [
+        ("train", 768, "(one PPO batch of ppo.frames_per_batch=64)"),
+        ("eval", 6768, "(one PPO batch of ppo.frames_per_batch=64 and ppo.eval_episodes=1 evaluation episodes"),
+    ],
+)
+def test_budget_too_small_states_the_minimum(tmp_path, score, minimum, reason):
+    # 12 units of at least 64 frames, plus a 500-step CartPole evaluation episode under ppo.score=eval
+    out = cli(f"hydra.run.dir={tmp_path}", *TINY, "budget.total_steps=500", f"ppo.score={score}", "ppo.eval_episodes=1")
     assert out.returncode == 2
     assert "budget.total_steps=500 is too small" in out.stderr
-    assert "minimum is budget.total_steps=768" in out.stderr
+    assert f"minimum is budget.total_steps={minimum}" in out.stderr
+    assert reason in out.stderr
     assert "Traceback" not in out.stderr
 
 

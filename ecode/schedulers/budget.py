@@ -11,7 +11,7 @@ def steps_per_unit(
     min_resource: int,
     min_trial_steps: int,
     *,
-    min_trial_reason: str = "one PPO batch",
+    min_trial_reason: str = "",
 ) -> int:
     """Returns ``total_steps // total_resource``, the steps per resource unit.
 

@@ -218,9 +218,8 @@ class PPOTrainer:
         cfg = self.config
         if steps < self.min_trial_steps:
             raise ValueError(
-                f"a trial of {steps} steps is too small: it needs at least one PPO batch of "
-                f"ppo.frames_per_batch={cfg.frames_per_batch} frames"
-                + (f" plus {self.eval_reserve} evaluation steps" if self.eval_reserve else "")
+                f"a trial of {steps} steps is too small: it needs at least {self.min_trial_steps} "
+                f"({self.min_trial_reason})"
             )
         train_steps = steps - self.eval_reserve
         iterations = train_steps // cfg.frames_per_batch
@@ -244,6 +243,14 @@ class PPOTrainer:
     def min_trial_steps(self) -> int:
         """The smallest trial :meth:`train` accepts."""
         return self.config.frames_per_batch + self.eval_reserve
+
+    @property
+    def min_trial_reason(self) -> str:
+        """What :attr:`min_trial_steps` is made of, as a budget error states it."""
+        batch = f"one PPO batch of ppo.frames_per_batch={self.config.frames_per_batch}"
+        if not self.eval_reserve:
+            return batch
+        return f"{batch} and ppo.eval_episodes={self.config.eval_episodes} evaluation episodes of ppo.score=eval"
 
     def train(self, design: Sequence[float], steps: int, key: Hashable | None = None) -> TrialResult:
         """Train the policy of ``design`` (own units) for at most ``steps`` env steps."""

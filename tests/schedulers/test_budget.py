@@ -9,7 +9,7 @@ from ._helpers import KINDS, SPACE, run
 
 def test_example_message():
     with pytest.raises(ValueError) as info:
-        steps_per_unit(1000, 423, 1, 2048)
+        steps_per_unit(1000, 423, 1, 2048, min_trial_reason="one PPO batch")
     assert str(info.value) == (
         "budget.total_steps=1000 is too small: the schedule needs 423 resource "
         "units and its smallest trial (1 units) needs at least 2048 steps "

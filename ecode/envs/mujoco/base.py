@@ -418,6 +418,10 @@ class MujocoEnvBase(EnvBase):
         """The ``MjData`` of sub-env ``index`` (write its state with :meth:`set_physics_state`)."""
         raise NotImplementedError
 
+    def control_dt(self, index: int = 0) -> float:
+        """Simulated seconds per env step of sub-env ``index``: the physics timestep times the frame skip."""
+        raise NotImplementedError
+
     def __repr__(self) -> str:
         return (
             f"{type(self).__name__}(robot={self.robot.name!r}, num_envs={self.num_envs}, "

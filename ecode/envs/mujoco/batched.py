@@ -609,6 +609,9 @@ class BatchedMujocoEnv(MujocoEnvBase):
     def mj_model(self, index: int) -> mujoco.MjModel:
         return self._models[index]
 
+    def control_dt(self, index: int = 0) -> float:
+        return float(self._models[index].opt.timestep * self._frame_skip)
+
     def mj_data(self, index: int) -> mujoco.MjData:
         return self._datas[index]
 

@@ -118,6 +118,9 @@ class MujocoDesignEnv(MujocoEnvBase):
     def mj_model(self, index: int) -> mujoco.MjModel:
         return self._envs[index].model
 
+    def control_dt(self, index: int = 0) -> float:
+        return float(self._envs[index].dt)
+
     def mj_data(self, index: int) -> mujoco.MjData:
         return self._envs[index].data
 

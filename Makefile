@@ -17,9 +17,11 @@ STAMP := $(VENV)/.ecode-installed
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 
+# --no-compile: pip would byte-compile every module of torch and the others, where a run imports a fraction of
+# them and Python compiles those as it first imports them.
 $(STAMP): $(PY) pyproject.toml
-	$(PY) -m pip install -q "$(TORCH_SPEC)"
-	$(PY) -m pip install -q -e ".[dev]"
+	$(PY) -m pip install -q --no-compile "$(TORCH_SPEC)"
+	$(PY) -m pip install -q --no-compile -e ".[dev]"
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -5,7 +5,7 @@ import pytest
 from ecode.envs import DesignSpace, make_env
 from ecode.envs.mujoco import load_robot
 from ecode.schedulers import ECoDe, HyperBand
-from tests.cli import ROOT, TINY, cli
+from tests.cli import ROOT, TINY, cli, cli_process
 
 
 def assert_one_line_error(out, *fragments):
@@ -44,6 +44,18 @@ def assert_one_line_error(out, *fragments):
 )
 def test_cli_bad_input(tmp_path, overrides, fragments):
     out = cli(f"hydra.run.dir={tmp_path}", *TINY, *overrides)
+    assert_one_line_error(out, *fragments)
+
+
+@pytest.mark.parametrize(
+    "overrides,fragments",
+    [
+        (["env=foo"], ["env=foo is unknown"]),  # refused before Hydra starts
+        (["budget.total_steps=10"], ["budget.total_steps=10 is too small"]),  # refused inside the Hydra job
+    ],
+)
+def test_the_command_in_a_shell_prints_one_line_and_exits_2(tmp_path, overrides, fragments):
+    out = cli_process(f"hydra.run.dir={tmp_path}", *TINY, *overrides)
     assert_one_line_error(out, *fragments)
 
 

@@ -223,7 +223,7 @@ def _stop_after_trials(n: int):
 
 
 # ECoDe on Hopper, collecting in its own process as Hopper does by default: the first rung trains two designs
-# together for 19 PPO iterations, then three for 6, then one for 19.
+# together for 9 PPO iterations, then three for 3, then one for 9.
 LONG_RUNG = [
     "env=hopper",
     "scheduler=ecode",
@@ -234,7 +234,7 @@ LONG_RUNG = [
     "ppo.minibatch_size=128",
     "ppo.epochs=1",
     "ppo.compile=false",
-    "budget.total_steps=20000",
+    "budget.total_steps=10000",
     "final_eval_episodes=2",
     "env.nthread=1",
     "progress=false",
@@ -278,7 +278,7 @@ def test_a_kill_inside_a_long_rung_loses_at_most_one_iteration_and_the_run_ends_
     out = cli(*LONG_RUNG, "checkpoint_interval_s=1000", f"hydra.run.dir={reference_dir}")  # no progress checkpoints
     assert out.returncode == 0, out.stderr
     run_dir = tmp_path / "killed"
-    # inside the first rung, after at least 4 of its 19 iterations (two designs, 2 x 4 sub-envs x 32 steps each);
+    # inside the first rung, after at least 4 of its 9 iterations (two designs, 2 x 4 sub-envs x 32 steps each);
     # kills between rungs and repeated kills are test_killed_and_resumed_runs_end_identical's
     kept = kill_inside_a_group(run_dir, 0, frames=4 * 512)
     assert kept >= 4 * 512

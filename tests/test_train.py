@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from ecode.config import compose
-from tests.cli import ROOT, TINY, cli
+from tests.cli import ROOT, TINY, cli, cli_process
 
 SUMMARY_KEYS = {
     "env",
@@ -64,7 +64,8 @@ def test_cli_run_writes_summary_and_journal(tmp_path, scheduler, policy_mode, n_
 
 @pytest.mark.slow
 def test_cli_acrobot(tmp_path):
-    out = cli("env=acrobot", f"hydra.run.dir={tmp_path}", *TINY)
+    # the real `python -m ecode.train`, in a process of its own: the other tests call its entry point in theirs
+    out = cli_process("env=acrobot", f"hydra.run.dir={tmp_path}", *TINY)
     assert out.returncode == 0, out.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary["best_design"]) == {"link_length_1", "link_length_2", "link_mass_1", "link_mass_2"}

@@ -15,7 +15,7 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Optional, Union
 
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
@@ -65,7 +65,7 @@ class EnvConfig:
     name: str = MISSING
     budget_steps: int = MISSING
     backend: Optional[str] = None  # MuJoCo robots: batched | gymnasium; None for classic control
-    nthread: int = 1  # backend=batched: threads stepping the physics
+    nthread: Union[int, str] = 1  # backend=batched: threads stepping the physics, or auto (the cores it may use)
     robot: Optional[str] = None  # env=robot: the robot YAML
     kwargs: dict[str, Any] = field(default_factory=dict)
 
@@ -184,3 +184,9 @@ def check_overrides(overrides: list[str] | tuple[str, ...]) -> None:
     except Exception as error:  # noqa: BLE001 - Hydra and OmegaConf raise several types; each becomes one line
         raise ValueError(config_error(error)) from error
     PPOConfig.from_config(cfg.ppo)
+    from ecode.envs.mujoco.batched import resolve_nthread
+
+    try:
+        resolve_nthread(cfg.env.nthread)
+    except ValueError as error:
+        raise ValueError(f"env.{error}") from None

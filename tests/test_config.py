@@ -6,6 +6,7 @@ from omegaconf import OmegaConf
 from ecode.config import check_overrides, compose
 from ecode.envs import make_env
 from ecode.envs.mujoco import robot_names
+from ecode.envs.mujoco.batched import resolve_nthread
 from ecode.train import group_choices
 from ecode.upn import PPOConfig
 
@@ -26,7 +27,7 @@ def test_make_env_builds_the_backend_the_cli_runs(env):
     cfg = compose([f"env={env}"])
     base = make_env(env, num_envs=4).base_env
     assert base.backend == cfg.env.backend
-    assert getattr(base, "nthread", None) == cfg.env.nthread
+    assert getattr(base, "nthread", None) == min(resolve_nthread(cfg.env.nthread), 4)
 
 
 def test_the_classic_control_ppo_settings_are_the_dataclass_defaults():

@@ -40,8 +40,9 @@ MUJOCO_BACKENDS: dict[str, type[MujocoEnvBase]] = {
 }
 
 
-#: physics threads of the batched backend when none are asked for (``env.nthread`` in ``conf/env/*.yaml``)
-BATCHED_NTHREAD = 2
+#: physics threads of the batched backend when none are asked for (``env.nthread`` in ``conf/env/*.yaml``):
+#: the cores this process may use
+BATCHED_NTHREAD = "auto"
 
 
 class EnvEntry(NamedTuple):

@@ -5,5 +5,5 @@ name: robot              # the env's name in run directories and summaries
 robot: null              # the robot YAML (required)
 budget_steps: 2_130_000
 backend: batched         # batched | gymnasium, as for the bundled robots
-nthread: 2
+nthread: auto
 kwargs: {}

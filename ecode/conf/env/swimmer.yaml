@@ -3,5 +3,5 @@
 name: swimmer
 budget_steps: 2_130_000
 backend: batched         # batched (native batched MuJoCo) | gymnasium (the reference: gymnasium v5 env objects); same numbers
-nthread: 2               # backend=batched: threads stepping the physics (1 on a busy machine)
+nthread: auto            # backend=batched: physics threads; auto: the cores this process may use (1 on a busy machine)
 kwargs: {}

@@ -78,7 +78,7 @@ def build(cfg: DictConfig):
     if cfg.env.get("backend") is not None:  # MuJoCo envs: env.backend=batched|gymnasium
         env_kwargs["backend"] = cfg.env.backend
         if cfg.env.backend == "batched":
-            env_kwargs["nthread"] = int(cfg.env.get("nthread", 1))
+            env_kwargs["nthread"] = cfg.env.get("nthread", 1)  # an int, or "auto" (the env resolves it)
     env_fn = functools.partial(make_env, cfg.env.name, **env_kwargs)
     try:
         scheduler = instantiate(cfg.scheduler.search, space=space, seed=cfg.seed)

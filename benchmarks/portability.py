@@ -29,14 +29,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 #: the portable settings: torch's kernels and MKL's on the code paths every x86-64 CPU runs, nothing compiled
 PORTABLE = {"env": {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}, "overrides": ["ppo.compile=false"]}
-#: (label, environment variables, CLI overrides): each run differs from the plain one in one path
+EAGER = ["ppo.compile=false"]
+#: (label, environment variables, CLI overrides): each run differs from the plain one (eager PPO, as the portable
+#: settings need) in one path
 SETTINGS = [
-    ("plain", {}, []),
-    ("torch kernels without AVX2 (ATEN_CPU_CAPABILITY=default)", {"ATEN_CPU_CAPABILITY": "default"}, []),
-    ("MKL limited to AVX (MKL_ENABLE_INSTRUCTIONS=AVX)", {"MKL_ENABLE_INSTRUCTIONS": "AVX"}, []),
-    ("MKL in its compatible mode (MKL_CBWR=COMPATIBLE)", {"MKL_CBWR": "COMPATIBLE"}, []),
-    ("numpy without AVX2 and FMA (NPY_DISABLE_CPU_FEATURES)", {"NPY_DISABLE_CPU_FEATURES": "AVX2 FMA3"}, []),
-    ("no torch.compile (ppo.compile=false)", {}, ["ppo.compile=false"]),
+    ("plain (ppo.compile=false)", {}, EAGER),
+    ("torch.compile on (the env's default)", {}, []),
+    ("torch.compile with ATEN_CPU_CAPABILITY=default", {"ATEN_CPU_CAPABILITY": "default"}, []),
+    ("torch kernels without AVX2 (ATEN_CPU_CAPABILITY=default)", {"ATEN_CPU_CAPABILITY": "default"}, EAGER),
+    ("MKL limited to AVX (MKL_ENABLE_INSTRUCTIONS=AVX)", {"MKL_ENABLE_INSTRUCTIONS": "AVX"}, EAGER),
+    ("MKL in its compatible mode (MKL_CBWR=COMPATIBLE)", {"MKL_CBWR": "COMPATIBLE"}, EAGER),
+    ("numpy without AVX2 and FMA (NPY_DISABLE_CPU_FEATURES)", {"NPY_DISABLE_CPU_FEATURES": "AVX2 FMA3"}, EAGER),
     ("portable", PORTABLE["env"], PORTABLE["overrides"]),
     ("portable, MKL limited to AVX", {**PORTABLE["env"], "MKL_ENABLE_INSTRUCTIONS": "AVX"}, PORTABLE["overrides"]),
     (
@@ -69,8 +72,12 @@ def run_search(env_name: str, budget: int, env_vars: dict, overrides: list[str])
             text=True,
         )
         wall = time.perf_counter() - started
-        if out.returncode != 0:
-            raise RuntimeError(f"ecode.train {' '.join(args)} failed:\n{out.stderr[-2000:]}")
+        if out.returncode != 0:  # kept as the row's result: a setting that cannot run is a finding too
+            lines = out.stderr.splitlines()
+            error = next((line for line in lines if "error:" in line), None) or next(
+                (line for line in lines if "error" in line.lower()), "no error line"
+            )
+            return {"scores": [], "final_return": None, "wall_s": wall, "error": error.strip()[:160]}
         trials = [json.loads(line) for line in (Path(run_dir) / "trials.jsonl").read_text().splitlines()]
         summary = json.loads((Path(run_dir) / "summary.json").read_text())
     return {"scores": [t["score"] for t in trials], "final_return": summary["final_return_mean"], "wall_s": wall}
@@ -78,9 +85,11 @@ def run_search(env_name: str, budget: int, env_vars: dict, overrides: list[str])
 
 def first_difference(scores: list[float], reference: list[float]) -> str:
     """``"same"``, or the first trial whose score differs from the reference's."""
+    if not scores:
+        return "failed"
     for i, (a, b) in enumerate(zip(scores, reference)):
         if a != b:
-            return f"trial {i}: {a:.4f} against {b:.4f}"
+            return f"trial {i}: {a!r} against {b!r}"
     return "same" if len(scores) == len(reference) else f"{len(scores)} trials against {len(reference)}"
 
 
@@ -97,10 +106,15 @@ def markdown(env_name: str, budget: int, results: list[dict], command: str) -> s
         "|---|---|---|---|---|",
     ]
     for r in results:
+        final = "-" if r["final_return"] is None else f"{r['final_return']:.2f}"
         lines.append(
             f"| {r['label']} | {first_difference(r['scores'], plain)} | {first_difference(r['scores'], portable)} "
-            f"| {r['final_return']:.2f} | {r['wall_s']:.1f} |"
+            f"| {final} | {r['wall_s']:.1f} |"
         )
+    failed = [r for r in results if r.get("error")]
+    if failed:
+        lines += ["", "Failed runs, with the first line of their error:", ""]
+        lines += [f"- {r['label']}: `{r['error']}`" for r in failed]
     return "\n".join(lines) + "\n"
 
 

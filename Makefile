@@ -18,12 +18,10 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 
 # --no-compile: pip would byte-compile every module of torch and the others, where a run imports a fraction of
-# them; one import of ecode's entry points then compiles that fraction once, before parallel test processes would
-# each compile it again.
+# them and Python compiles those as it first imports them.
 $(STAMP): $(PY) pyproject.toml
 	$(PY) -m pip install -q --no-compile "$(TORCH_SPEC)"
 	$(PY) -m pip install -q --no-compile -e ".[dev]"
-	$(PY) -c "import ecode.train, ecode.report, ecode.render, ecode.envs, pytest, xdist, hypothesis"
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from ecode.render import SIZE, MujocoCamera, camera_angles, designs_image, draw_classic
+from ecode.render import GIF_COLORS, SIZE, MujocoCamera, camera_angles, designs_image, draw_classic, render_run
 from tests.cli import ROOT, TINY, cli
 
 
@@ -35,9 +35,16 @@ def test_render_command_draws_a_mujoco_robot(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert 2 <= _frames(tmp_path / "video" / "best_design.gif") <= 5
+    with Image.open(tmp_path / "video" / "best_design.gif") as gif:
+        # a frame every 5 Hopper steps of 8 ms, each shown for the 40 ms they take: real time
+        assert gif.info["duration"] == 40 and len(gif.getpalette()) <= 3 * GIF_COLORS
     with Image.open(tmp_path / "video" / "designs.png") as still:
         pixels = still.convert("L").getextrema()
         assert pixels[0] < pixels[1]  # not a blank image
+    # a run kept without its checkpoint (as the docs' example run is) renders from the config Hydra saved
+    (tmp_path / "checkpoint.pt").unlink()
+    gif_path, _ = render_run(tmp_path, tmp_path / "again", max_steps=6)
+    assert _frames(gif_path) == _frames(tmp_path / "video" / "best_design.gif")
 
 
 def test_render_of_an_unfinished_run_is_a_one_line_error(tmp_path):

@@ -1,11 +1,15 @@
-"""Every Python and shell example in the README and the docs runs, or is marked as not runnable with a reason."""
+"""Every Python and shell example in the README and the docs runs, or is marked as not runnable with a reason.
 
+An example runs in the test's process, in a namespace of its own and from an empty directory, as a script would
+(``__name__ == "__main__"``): the interpreter and its imports are the test's, which saves a start per example.
+"""
+
+import contextlib
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+import torch
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -29,8 +33,12 @@ def test_example_runs_or_says_why_not(lang, code, reason, tmp_path):
         assert len(reason.split()) >= 2, f"'not run' needs a reason, got {reason!r}"
         return
     assert lang == "python", "a shell example must run here or say why not: <!-- not run: reason -->"
-    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stderr[-3000:]
+    threads = torch.get_num_threads()
+    try:
+        with contextlib.chdir(tmp_path):
+            exec(compile(code, "<example>", "exec"), {"__name__": "__main__"})  # noqa: S102 - the docs' own code
+    finally:
+        torch.set_num_threads(threads)  # an example may set its own
 
 
 def test_the_readme_links_to_pages_that_exist():

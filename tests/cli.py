@@ -8,6 +8,7 @@ torch for every run. ``cli_process`` runs the real command in a subprocess, for 
 
 import contextlib
 import io
+import os
 import subprocess
 import sys
 import warnings
@@ -47,6 +48,17 @@ def _show_warnings_as_a_process_does() -> None:
     warnings.showwarning = show
 
 
+@contextlib.contextmanager
+def working_directory(path):
+    """``contextlib.chdir`` of Python 3.11, for the 3.10 that ecode supports."""
+    previous = os.getcwd()
+    os.chdir(path)
+    try:
+        yield
+    finally:
+        os.chdir(previous)
+
+
 def cli(*args, cwd=ROOT) -> subprocess.CompletedProcess:
     """``python -m ecode.train *args`` from ``cwd``, run in this process; its exit status and output."""
     from ecode.train import main
@@ -56,7 +68,7 @@ def cli(*args, cwd=ROOT) -> subprocess.CompletedProcess:
     sys.argv = ["ecode.train", *map(str, args)]
     try:
         with (
-            contextlib.chdir(cwd),
+            working_directory(cwd),
             contextlib.redirect_stdout(out),
             contextlib.redirect_stderr(err),
             warnings.catch_warnings(),

@@ -4,7 +4,6 @@ An example runs in the test's process, in a namespace of its own and from an emp
 (``__name__ == "__main__"``): the interpreter and its imports are the test's, which saves a start per example.
 """
 
-import contextlib
 import re
 from pathlib import Path
 
@@ -28,15 +27,15 @@ def test_the_pages_have_examples():
 
 
 @pytest.mark.parametrize(("lang", "code", "reason"), list(examples()))
-def test_example_runs_or_says_why_not(lang, code, reason, tmp_path):
+def test_example_runs_or_says_why_not(lang, code, reason, tmp_path, monkeypatch):
     if reason is not None:
         assert len(reason.split()) >= 2, f"'not run' needs a reason, got {reason!r}"
         return
     assert lang == "python", "a shell example must run here or say why not: <!-- not run: reason -->"
+    monkeypatch.chdir(tmp_path)
     threads = torch.get_num_threads()
     try:
-        with contextlib.chdir(tmp_path):
-            exec(compile(code, "<example>", "exec"), {"__name__": "__main__"})  # noqa: S102 - the docs' own code
+        exec(compile(code, "<example>", "exec"), {"__name__": "__main__"})  # noqa: S102 - the docs' own code
     finally:
         torch.set_num_threads(threads)  # an example may set its own
 

@@ -284,8 +284,9 @@ def final_return_table(groups) -> list[str]:
         for env in envs:
             finals = _main_finals(groups, env, scheduler)
             paper = PAPER_FINAL_RETURN.get(scheduler, {}).get(env)
-            cell = f"{_fmt(mean_se(finals))} (n={len(finals)}, {_budget(_main_budget(groups, env, scheduler))})"
-            cell = cell if finals else "–"
+            cell = "–"  # no finished run of this scheduler on this env yet
+            if finals:
+                cell = f"{_fmt(mean_se(finals))} (n={len(finals)}, {_budget(_main_budget(groups, env, scheduler))})"
             cells.append(cell + (f"; paper {_fmt(paper)}" if paper else ""))
         lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
     return [*lines, ""]

@@ -142,6 +142,23 @@ def test_report_tests_each_step_of_the_papers_order(tmp_path):
     assert "| acrobot | RandomSearch | HyperBand |" not in text
 
 
+def test_a_scheduler_run_on_one_env_only_leaves_a_dash_on_the_others(tmp_path):
+    # a sweep in progress: HyperBand has finished on CartPole, not yet on Acrobot
+    for env, scheduler, final in (
+        ("cartpole", "ecode", 480.0),
+        ("cartpole", "hyperband", 300.0),
+        ("acrobot", "ecode", -9.0),
+    ):
+        run_dir = tmp_path / f"{env}_{scheduler}_seed0"
+        run_dir.mkdir()
+        summary = {"env": env, "scheduler": scheduler, "seed": 0, "budget_steps": 1000, "final_return_mean": final}
+        design = {"pole_length": 1.4} if env == "cartpole" else {}
+        (run_dir / "summary.json").write_text(json.dumps({**summary, "wall_time_s": 1.0, "best_design": design}))
+    text = report(find_runs([tmp_path]))
+    row = next(line for line in text.splitlines() if line.startswith("| HyperBand |"))
+    assert "300.0" in row and "–" in row
+
+
 def test_report_puts_the_paper_beside_our_numbers(sweep):
     text = report(find_runs([sweep]))
     assert "paper 432.3 ± 9.1" in text and "paper 464.1 ± 7.9" in text

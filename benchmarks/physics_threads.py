@@ -6,7 +6,7 @@ Usage:
 
 Each env steps ``--num-envs`` sub-envs of its default design under uniform random actions (auto-reset on), for
 ``--steps`` batched steps, once per thread count from 1 to the cores this process may use
-(:func:`ecode.envs.mujoco.batched.available_cores`); the repeats visit the thread counts in turn, so that load
+(:func:`ecode.cores.available_cores`); the repeats visit the thread counts in turn, so that load
 from other work spreads over all of them. It reports sub-env steps per wall second (median of the repeats) and
 the speed-up over one thread: the scaling curve of ``env.nthread``, which ``env.nthread=auto`` takes to the last
 point.
@@ -24,8 +24,8 @@ from pathlib import Path
 
 import torch
 
+from ecode.cores import available_cores
 from ecode.envs import make_env
-from ecode.envs.mujoco.batched import available_cores
 
 
 def steps_per_second(env_name: str, num_envs: int, nthread: int, steps: int, seed: int = 0) -> float:

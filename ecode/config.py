@@ -23,6 +23,7 @@ from hydra.core.config_store import ConfigStore
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import MISSING, DictConfig, OmegaConf
 
+from ecode.cores import resolve_nthread
 from ecode.upn.config import PPOConfig
 
 __all__ = [
@@ -184,8 +185,6 @@ def check_overrides(overrides: list[str] | tuple[str, ...]) -> None:
     except Exception as error:  # noqa: BLE001 - Hydra and OmegaConf raise several types; each becomes one line
         raise ValueError(config_error(error)) from error
     PPOConfig.from_config(cfg.ppo)
-    from ecode.envs.mujoco.batched import resolve_nthread
-
     try:
         resolve_nthread(cfg.env.nthread)
     except ValueError as error:

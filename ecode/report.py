@@ -282,11 +282,11 @@ def final_return_table(groups) -> list[str]:
     for scheduler in _schedulers(groups):
         cells = []
         for env in envs:
-            finals = _main_finals(groups, env, scheduler)
+            budget = _main_budget(groups, env, scheduler)
+            finals = [] if budget is None else _finals(groups[(env, scheduler, budget)])
             paper = PAPER_FINAL_RETURN.get(scheduler, {}).get(env)
-            cell = "–"  # no finished run of this scheduler on this env yet
-            if finals:
-                cell = f"{_fmt(mean_se(finals))} (n={len(finals)}, {_budget(_main_budget(groups, env, scheduler))})"
+            # a dash: no finished run of this scheduler on this env yet
+            cell = f"{_fmt(mean_se(finals))} (n={len(finals)}, {_budget(budget)})" if finals else "–"
             cells.append(cell + (f"; paper {_fmt(paper)}" if paper else ""))
         lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
     return [*lines, ""]

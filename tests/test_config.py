@@ -4,9 +4,9 @@ import pytest
 from omegaconf import OmegaConf
 
 from ecode.config import check_overrides, compose
+from ecode.cores import resolve_nthread
 from ecode.envs import make_env
 from ecode.envs.mujoco import robot_names
-from ecode.envs.mujoco.batched import resolve_nthread
 from ecode.train import group_choices
 from ecode.upn import PPOConfig
 

@@ -31,7 +31,6 @@ On one thread they were no faster than this loop.
 from __future__ import annotations
 
 import inspect
-import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
@@ -45,11 +44,12 @@ from gymnasium.envs.mujoco.swimmer_v5 import SwimmerEnv
 from gymnasium.envs.mujoco.walker2d_v5 import Walker2dEnv
 from gymnasium.utils import seeding
 
+from ecode.cores import resolve_nthread
 from ecode.envs.mujoco.base import _UNSTABLE_IDS, MujocoEnvBase
 from ecode.envs.mujoco.gym_env import gym_base_class
 from ecode.envs.mujoco.morph import MorphedDesign
 
-__all__ = ["BatchedMujocoEnv", "available_cores", "resolve_nthread", "supported_gym_classes", "supports_env_id"]
+__all__ = ["BatchedMujocoEnv", "supported_gym_classes", "supports_env_id"]
 
 _ALL = slice(None)
 
@@ -476,33 +476,6 @@ def _class_defaults(cls: type) -> dict:
 
 
 # ---------------------------------------------------------------------- the env
-def available_cores() -> int:
-    """The cores this process may run on: its CPU affinity where the OS has one (Linux), else the CPU count."""
-    if hasattr(os, "sched_getaffinity"):
-        return len(os.sched_getaffinity(0))
-    return os.cpu_count() or 1
-
-
-def resolve_nthread(nthread: int | str) -> int:
-    """``nthread`` as a thread count: ``"auto"`` is :func:`available_cores`.
-
-    Examples:
-        >>> resolve_nthread(3), resolve_nthread("auto") == available_cores()
-        (3, True)
-        >>> resolve_nthread(0)
-        Traceback (most recent call last):
-        ...
-        ValueError: nthread=0 is invalid: must be an integer >= 1 or 'auto' (the cores this process may use)
-    """
-    if nthread == "auto":
-        return available_cores()
-    if isinstance(nthread, bool) or not isinstance(nthread, int) or nthread < 1:
-        raise ValueError(
-            f"nthread={nthread!r} is invalid: must be an integer >= 1 or 'auto' (the cores this process may use)"
-        )
-    return nthread
-
-
 class BatchedMujocoEnv(MujocoEnvBase):
     """Gymnasium v5 MuJoCo locomotion computed natively in batch, one design per sub-env.
 
@@ -537,7 +510,7 @@ class BatchedMujocoEnv(MujocoEnvBase):
     Keyword Args:
         nthread (int or "auto"): threads that step the sub-envs (the caller's included),
             each taking the next sub-env not yet stepped; ``"auto"``: the cores this process
-            may run on (:func:`available_cores`). Defaults to 1. More threads pay on free
+            may run on (:func:`ecode.cores.available_cores`). Defaults to 1. More threads pay on free
             cores and cost on busy ones. Results do not depend on it.
         seed, device, max_episode_steps, check_physics, explode_at_step, **gym_kwargs:
             as :class:`~ecode.envs.MujocoDesignEnv`.

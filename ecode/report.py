@@ -9,6 +9,8 @@ directories and writes a markdown report:
   RandomSearch (two-sided p-values);
 * **Table 3** shape: CartPole's best pole length per budget (710K, 2.13M, 2.84M);
 * **Table 4** shape: wall time per run, beside the paper's 64-core run times;
+* **designs**: each env's found designs, parameter by parameter (median and range
+  over seeds of each scheduler's best design, and its ratio to the env's default);
 * with ``--plots DIR``: PNG figures (best-so-far score against env steps per
   scheduler, one run's bracket/rung diagram, design parameters against score,
   the score of each trial over the search, the final policy's training curve).
@@ -150,9 +152,8 @@ class Run:
         return self.summary["env"], self.label or self.summary["scheduler"], int(self.summary["budget_steps"])
 
 
-def find_runs(dirs: Iterable[str | Path]) -> list[Run]:
-    """Every run under ``dirs`` (a directory with ``summary.json``, or a folder of :mod:`ecode.rundata`'s
-    collected runs), sorted by env, scheduler, budget, seed."""
+def _runs_under(dirs: Iterable[str | Path]) -> list[Run]:
+    """The runs under ``dirs``, unsorted and unlabelled; none if nothing under them has finished yet."""
     runs = []
     for root in dirs:
         root = Path(root)
@@ -166,6 +167,13 @@ def find_runs(dirs: Iterable[str | Path]) -> list[Run]:
             journal = summary_path.with_name("trials.jsonl")
             trials = [json.loads(line) for line in journal.read_text().splitlines()] if journal.exists() else []
             runs.append(Run(summary_path.parent, summary, trials))
+    return runs
+
+
+def find_runs(dirs: Iterable[str | Path]) -> list[Run]:
+    """Every run under ``dirs`` (a directory with ``summary.json``, or a folder of :mod:`ecode.rundata`'s
+    collected runs), sorted by env, scheduler, budget, seed."""
+    runs = _runs_under(dirs)
     if not runs:
         raise ValueError(f"no summary.json under {', '.join(map(str, dirs))}: no finished runs to report")
     settings: dict[tuple[str, str, int], set[str]] = {}
@@ -227,8 +235,9 @@ def _group(runs: list[Run]) -> dict[tuple[str, str, int], list[Run]]:
     return groups
 
 
-#: the report's parts: Table 2 (with its tests, the paper's order and the aggregate), Table 3 and Table 4
-TABLES = ("table2", "table3", "table4")
+#: the report's parts: Table 2 (with its tests, the paper's order and the aggregate), Table 3, Table 4, and the
+#: found designs
+TABLES = ("table2", "table3", "table4", "designs")
 BOOTSTRAP_SAMPLES = 2000
 
 
@@ -252,6 +261,8 @@ def report(runs: list[Run], tables: Sequence[str] = TABLES, title: str = "ecode 
         lines += pole_length_table(groups)
     if "table4" in tables:
         lines += wall_time_table(groups)
+    if "designs" in tables:
+        lines += designs_table(groups)
     return "\n".join(lines)
 
 
@@ -451,6 +462,55 @@ def wall_time_table(groups) -> list[str]:
     return [*lines, ""]
 
 
+def _default_design(env: str) -> dict[str, float]:
+    """The env's default design by parameter name; empty for an env the registry does not know."""
+    from ecode.envs import get_design_space
+
+    try:
+        space = get_design_space(env)
+    except (KeyError, ValueError):
+        return {}
+    return dict(zip(space.names, space.default, strict=True))
+
+
+def _design_cell(values: list[float], default: float | None) -> str:
+    """``median (ratio to the default×) [min, max]`` of one parameter over seeds."""
+    median = statistics.median(values)
+    ratio = f" ({median / default:.2f}×)" if default else ""
+    return f"{median:.3g}{ratio} [{min(values):.3g}, {max(values):.3g}]"
+
+
+def designs_table(groups) -> list[str]:
+    """Each env's best designs, parameter by parameter: median and range over seeds per scheduler (at its main
+    budget), and the median's ratio to the default design."""
+    lines = ["## Found designs", ""]
+    lines.append(
+        "Each scheduler's best design per run: the median over seeds, its ratio to the env's default, and the "
+        "range [min, max]."
+    )
+    for env in _envs(groups):
+        runs_of = {
+            scheduler: [r for r in groups[(env, scheduler, budget)] if r.summary.get("best_design")]
+            for scheduler in _schedulers(groups)
+            if (budget := _main_budget(groups, env, scheduler)) is not None
+        }
+        runs_of = {s: runs for s, runs in runs_of.items() if runs}
+        if not runs_of:
+            continue
+        default = _default_design(env)
+        names = list(default) or list(next(iter(runs_of.values()))[0].summary["best_design"])
+        header = " | ".join(f"{LABELS.get(s, s)} (n={len(runs)})" for s, runs in runs_of.items())
+        lines += ["", f"### {env}", "", f"| parameter | default | {header} |", "|---|---|" + "---|" * len(runs_of)]
+        for name in names:
+            cells = [
+                _design_cell([r.summary["best_design"][name] for r in runs], default.get(name))
+                for runs in runs_of.values()
+            ]
+            shown = f"{default[name]:.3g}" if name in default else "–"
+            lines.append(f"| {name} | {shown} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
 HEADLINE_ENVS = {
     "cartpole": "CartPole",
     "acrobot": "Acrobot",
@@ -484,10 +544,12 @@ def headline_table(runs: list[Run]) -> list[str]:
 def collect(dirs: Iterable[str | Path], into: str | Path) -> int:
     """Adds the finished runs under ``dirs`` to the collected runs in ``into`` (see :mod:`ecode.rundata`);
     returns how many runs ``into`` then holds."""
-    runs = [r for r in find_runs(dirs) if not holds_data(r.path) or Path(r.path) != Path(into)]
+    # a sweep with no finished run yet adds nothing: the folder's collected runs are still reported
+    runs = [r for r in _runs_under(dirs) if not holds_data(r.path) or Path(r.path) != Path(into)]
     old = load_data(into) if holds_data(into) else []
     records = merge_data(old, [(r.summary, r.trials) for r in runs])
-    write_data(into, records)
+    if records:
+        write_data(into, records)
     return len(records)
 
 

@@ -159,6 +159,27 @@ def test_a_scheduler_run_on_one_env_only_leaves_a_dash_on_the_others(tmp_path):
     assert "300.0" in row and "–" in row
 
 
+def test_found_designs_give_each_parameters_median_ratio_and_range(tmp_path):
+    designs = {
+        "ecode": [(0.1, 1.9), (0.3, 1.0), (0.2, 2.0)],
+        "hyperband": [(1.0, 1.0), (1.5, 0.5)],
+    }
+    for scheduler, links in designs.items():
+        for seed, (first, second) in enumerate(links):
+            run_dir = tmp_path / f"acrobot_{scheduler}_seed{seed}"
+            run_dir.mkdir()
+            design = {"link_length_1": first, "link_length_2": second, "link_mass_1": 1.0, "link_mass_2": 1.0}
+            summary = {"env": "acrobot", "scheduler": scheduler, "seed": seed, "budget_steps": 1000}
+            summary |= {"final_return_mean": -5.0, "wall_time_s": 1.0, "best_design": design}
+            (run_dir / "summary.json").write_text(json.dumps(summary))
+    text = report(find_runs([tmp_path]), ["designs"])
+    assert "| parameter | default | HyperBand (n=2) | ECoDe (n=3) |" in text
+    # Acrobot-v1's links are 1.0 long by default: the median is also the ratio
+    assert "| link_length_1 | 1 | 1.25 (1.25×) [1, 1.5] | 0.2 (0.20×) [0.1, 0.3] |" in text
+    assert "| link_length_2 | 1 | 0.75 (0.75×) [0.5, 1] | 1.9 (1.90×) [1, 2] |" in text
+    assert "## Final return" not in text
+
+
 def test_report_puts_the_paper_beside_our_numbers(sweep):
     text = report(find_runs([sweep]))
     assert "paper 432.3 ± 9.1" in text and "paper 464.1 ± 7.9" in text
@@ -176,6 +197,10 @@ def test_collected_runs_report_as_their_run_directories_do(sweep, tmp_path):
     from_dirs, from_data = find_runs([sweep]), find_runs([folder])
     assert [r.trials for r in from_data] == [r.trials for r in from_dirs]
     assert report(from_data) == report(from_dirs)
+    started = tmp_path / "started"  # a sweep whose first run has not finished yet
+    (started / "hopper_ecode_seed0").mkdir(parents=True)
+    assert collect([started], folder) == 4
+    assert ((folder / RUNS_FILE).read_bytes(), (folder / TRIALS_FILE).read_bytes()) == first
     sizes = sum(p.stat().st_size for p in folder.iterdir())
     assert sizes < sum(p.stat().st_size for p in sweep.rglob("*") if p.is_file()) / 20
 
@@ -192,7 +217,7 @@ def test_report_of_collected_runs_writes_the_chosen_tables(sweep, tmp_path):
     assert done.returncode == 0, done.stderr
     text = page.read_text()
     assert "## CartPole pole length per budget" in text and "## Final return" not in text
-    with pytest.raises(ValueError, match="tables table9 unknown: choose from table2, table3, table4"):
+    with pytest.raises(ValueError, match="tables table9 unknown: choose from table2, table3, table4, designs"):
         report(find_runs([folder]), ["table9"])
 
 

@@ -66,6 +66,14 @@ TABLES = {
         "tables": ["table2", "table4", "designs"],
         "reads": [],
         "title": "Constrained design: Ant with a broken leg",
+        "note": (
+            "The paper's claim (Constrained Design): with the front-left leg's ground-contact link removed, "
+            '"the resultant design had the other front leg (i.e., right leg) shortened and the hind legs '
+            "elongated, resembling a Kangaroo rat.\" The legs are named as in Ant-v5's XML: leg 1 is "
+            "`front_left_leg` (its lower link removed), leg 2 `front_right_leg`, leg 3 `back_leg` and leg 4 "
+            "`right_back_leg`. The claim holds where the found designs below have leg 2's links under 1× their "
+            "default and legs 3 and 4 over it."
+        ),
     },
     "scalability": {
         "sweeps": [
@@ -75,6 +83,13 @@ TABLES = {
         "tables": ["table2", "table4", "designs"],
         "reads": [],
         "title": "Scalability: MaxHumanoid's 16 design parameters",
+        "note": (
+            "The paper's claim (Scalability): with 16 design parameters and 10.2M steps, ECoDe is "
+            '"able to identify the best co-design and learn the complex task of humanoid walking." A humanoid '
+            "that stays up for its whole 1000-step episode collects about 5000 of healthy reward standing still, "
+            "so a final return says whether it stays up and the GIF of the best design's episode "
+            "(`python -m ecode.render`) whether it walks."
+        ),
     },
 }
 
@@ -161,6 +176,7 @@ def report_command(table: str) -> list[str]:
         spec["title"],
         "--command",
         f"python -m benchmarks.paper {table}",
+        *(["--note", spec["note"]] if "note" in spec else []),
         "--tables",
         *spec["tables"],
         "--out",

@@ -241,8 +241,9 @@ TABLES = ("table2", "table3", "table4", "designs")
 BOOTSTRAP_SAMPLES = 2000
 
 
-def report(runs: list[Run], tables: Sequence[str] = TABLES, title: str = "ecode results") -> str:
-    """The markdown report of ``runs``: the parts of :data:`TABLES` named in ``tables``, under ``title``."""
+def report(runs: list[Run], tables: Sequence[str] = TABLES, title: str = "ecode results", note: str = "") -> str:
+    """The markdown report of ``runs``: the parts of :data:`TABLES` named in ``tables``, under ``title`` and a
+    ``note`` paragraph (what the page tests, say)."""
     unknown = sorted(set(tables) - set(TABLES))
     if unknown:
         raise ValueError(f"tables {', '.join(unknown)} unknown: choose from {', '.join(TABLES)}")
@@ -254,6 +255,7 @@ def report(runs: list[Run], tables: Sequence[str] = TABLES, title: str = "ecode 
         "(under the policy of its best trial unless the run set `final_policy=last`); mean ± standard error "
         "over seeds (n = seeds). Paper: ECoDe paper Table 2 (10 seeds).",
         "",
+        *([note, ""] if note else []),
     ]
     if "table2" in tables:
         lines += final_return_table(groups) + welch_table(groups) + order_table(groups) + aggregate_table(groups)
@@ -566,6 +568,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     )
     parser.add_argument("--title", default="ecode results", help="the report's title")
     parser.add_argument("--command", help="the command the report says produced it (default: this one)")
+    parser.add_argument("--note", default="", help="a markdown paragraph under the title")
     parser.add_argument("--tables", nargs="+", default=list(TABLES), help=f"parts to write ({', '.join(TABLES)})")
     args = parser.parse_args(argv)
     try:
@@ -574,7 +577,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         if args.collect and args.dirs:
             collect(args.dirs, args.collect)
         runs = find_runs([args.collect] if args.collect else args.dirs) + (find_runs(args.also) if args.also else [])
-        text = report(runs, args.tables, args.title)
+        text = report(runs, args.tables, args.title, args.note)
         if args.plots:
             from ecode.plots import plot_all
 

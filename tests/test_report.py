@@ -172,7 +172,8 @@ def test_found_designs_give_each_parameters_median_ratio_and_range(tmp_path):
             summary = {"env": "acrobot", "scheduler": scheduler, "seed": seed, "budget_steps": 1000}
             summary |= {"final_return_mean": -5.0, "wall_time_s": 1.0, "best_design": design}
             (run_dir / "summary.json").write_text(json.dumps(summary))
-    text = report(find_runs([tmp_path]), ["designs"])
+    text = report(find_runs([tmp_path]), ["designs"], note="What the page tests.")
+    assert text.index("What the page tests.") < text.index("## Found designs")
     assert "| parameter | default | HyperBand (n=2) | ECoDe (n=3) |" in text
     # Acrobot-v1's links are 1.0 long by default: the median is also the ratio
     assert "| link_length_1 | 1 | 1.25 (1.25×) [1, 1.5] | 0.2 (0.20×) [0.1, 0.3] |" in text

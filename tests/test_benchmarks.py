@@ -11,6 +11,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = sorted(p for p in (ROOT / "benchmarks").glob("*.py") if p.name != "__init__.py")
 
@@ -84,3 +86,32 @@ def test_paper_sweeps_skip_the_runs_already_collected(tmp_path, monkeypatch):
     sweep = "env=cartpole scheduler=ecode seed=range(0,3) budget.total_steps=710000"
     assert paper.pending_sweeps(sweep, collected) == ["env=cartpole scheduler=ecode seed=0,2 budget.total_steps=710000"]
     assert paper.collected_runs("table2") == set()
+
+
+def test_grad_clip_share_recovers_the_norms_before_the_clip():
+    import torch
+
+    from benchmarks.grad_clip_share import recording_backward, summarize
+    from ecode.envs import make_env
+    from ecode.upn import PPOConfig, make_upn
+    from ecode.upn.ppo import PPOPolicy
+
+    env = make_env("cartpole", num_envs=4, seed=0)
+    records: list[dict] = []
+    original = PPOPolicy._loss_backward
+    PPOPolicy._loss_backward = recording_backward(records)
+    try:
+        torch.manual_seed(0)
+        # a clip far below the gradient's norm, so that every step is clipped
+        policy = PPOPolicy(*make_upn(env.observation_spec, env.action_spec), PPOConfig(epochs=2, max_grad_norm=1e-3))
+        with torch.no_grad():
+            data = env.rollout(16, policy.actor, break_when_any_done=False)
+        policy.update(data)
+    finally:
+        PPOPolicy._loss_backward = original
+    assert len(records) == 2  # one minibatch of 64 per epoch
+    for r in records:  # actor and critic share no parameter: their squared norms add up to the total's
+        assert r["total"] > 1e-3
+        assert r["actor"] ** 2 + r["critic"] ** 2 == pytest.approx(r["total"] ** 2, rel=1e-3)
+    rows = summarize(records)
+    assert rows[0]["clipped"] == 1.0 and rows[0]["scale"] < 1.0

@@ -17,6 +17,7 @@ Writes ``<out>.json`` and ``<out>.md``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import functools
 import json
@@ -41,21 +42,24 @@ def _norm(params) -> float:
     return float(torch.linalg.vector_norm(torch.cat(grads))) if grads else 0.0
 
 
-def recording_backward(records: list[dict]):
-    """``PPOPolicy._loss_backward`` that also appends each step's actor, critic and total gradient norms before
-    the clip to ``records``. The clip scales every gradient by one factor, so the norms before it are those
-    after it divided by that factor."""
-    original = PPOPolicy._loss_backward
+@contextlib.contextmanager
+def recording_norms(policy: PPOPolicy, records: list[dict]):
+    """Within the block, each gradient clip of ``policy``'s update first appends its actor's, its critic's and
+    the total gradient norm (before the clip) to ``records``; the clip itself is unchanged."""
+    clip = torch.nn.utils.clip_grad_norm_
+    actor, critic = list(policy.actor.parameters()), list(policy.critic.parameters())
 
-    def _loss_backward(self, minibatch):
-        terms, grad_norm = original(self, minibatch)
-        total = float(grad_norm)
-        factor = min(1.0, self.max_grad_norm / (total + 1e-6))  # clip_grad_norm_'s own factor
-        actor, critic = (_norm(net.parameters()) / factor for net in (self.actor, self.critic))
-        records.append({"actor": actor, "critic": critic, "total": total, "max": self.max_grad_norm})
-        return terms, grad_norm
+    def recording_clip(params, max_norm, *args, **kwargs):
+        norms = {"actor": _norm(actor), "critic": _norm(critic)}
+        total = clip(params, max_norm, *args, **kwargs)
+        records.append({**norms, "total": float(total), "max": float(max_norm)})
+        return total
 
-    return _loss_backward
+    torch.nn.utils.clip_grad_norm_ = recording_clip
+    try:
+        yield records
+    finally:
+        torch.nn.utils.clip_grad_norm_ = clip
 
 
 def measure(env: str, setting: dict, seed: int, steps: int) -> list[dict]:
@@ -65,18 +69,17 @@ def measure(env: str, setting: dict, seed: int, steps: int) -> list[dict]:
     if "nthread" in kwargs:
         kwargs["nthread"] = 1
     fields = {k: v for k, v in setting.items() if k != "label"}
-    # eager and in one process, so that the recording step is the one that runs
-    cfg = dataclasses.replace(base, **fields, compile=False, overlap=False)
-    records: list[dict] = []
-    original = PPOPolicy._loss_backward
-    PPOPolicy._loss_backward = recording_backward(records)  # restored below
+    # eager and in one process, so that the recorded clip is the one that runs
+    cfg = dataclasses.replace(base, **fields, compile=False, overlap=False, overlap_refresh=False)
     trainer = PPOTrainer(functools.partial(make_env, env, **kwargs), cfg, seed=seed)
+    design = get_design_space(env).default
+    records: list[dict] = []
     try:
-        torch.manual_seed(seed)
-        trainer.train(get_design_space(env).default, steps)
+        with recording_norms(trainer.policy(design), records):
+            torch.manual_seed(seed)
+            trainer.train(design, steps)
     finally:
         trainer.close()
-        PPOPolicy._loss_backward = original
     return records
 
 

@@ -91,24 +91,21 @@ def test_paper_sweeps_skip_the_runs_already_collected(tmp_path, monkeypatch):
 def test_grad_clip_share_recovers_the_norms_before_the_clip():
     import torch
 
-    from benchmarks.grad_clip_share import recording_backward, summarize
+    from benchmarks.grad_clip_share import recording_norms, summarize
     from ecode.envs import make_env
     from ecode.upn import PPOConfig, make_upn
     from ecode.upn.ppo import PPOPolicy
 
     env = make_env("cartpole", num_envs=4, seed=0)
-    records: list[dict] = []
-    original = PPOPolicy._loss_backward
-    PPOPolicy._loss_backward = recording_backward(records)
-    try:
-        torch.manual_seed(0)
-        # a clip far below the gradient's norm, so that every step is clipped
-        policy = PPOPolicy(*make_upn(env.observation_spec, env.action_spec), PPOConfig(epochs=2, max_grad_norm=1e-3))
-        with torch.no_grad():
-            data = env.rollout(16, policy.actor, break_when_any_done=False)
+    torch.manual_seed(0)
+    # a clip far below the gradient's norm, so that every step is clipped
+    policy = PPOPolicy(*make_upn(env.observation_spec, env.action_spec), PPOConfig(epochs=2, max_grad_norm=1e-3))
+    with torch.no_grad():
+        data = env.rollout(16, policy.actor, break_when_any_done=False)
+    clip = torch.nn.utils.clip_grad_norm_
+    with recording_norms(policy, []) as records:
         policy.update(data)
-    finally:
-        PPOPolicy._loss_backward = original
+    assert torch.nn.utils.clip_grad_norm_ is clip  # restored after the block
     assert len(records) == 2  # one minibatch of 64 per epoch
     for r in records:  # actor and critic share no parameter: their squared norms add up to the total's
         assert r["total"] > 1e-3

@@ -470,7 +470,7 @@ def _default_design(env: str) -> dict[str, float]:
 
     try:
         space = get_design_space(env)
-    except (KeyError, ValueError):
+    except ValueError:  # the registry's "unknown env" error
         return {}
     return dict(zip(space.names, space.default, strict=True))
 

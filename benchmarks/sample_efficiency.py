@@ -125,7 +125,12 @@ def summarize(rows: list[dict]) -> list[dict]:
     return sorted(table, key=lambda t: (t["env"], t["method"] != "sb3", t["method"]))
 
 
-def to_markdown(table: list[dict], steps: int, episodes: int, command: str) -> str:
+def commands_of(rows: list[dict], command: str) -> list[str]:
+    """The commands that made ``rows``, in order of first appearance; a row that names none is ``command``'s."""
+    return list(dict.fromkeys(r.get("command", command) for r in rows))
+
+
+def to_markdown(table: list[dict], steps: int, episodes: int, commands: list[str]) -> str:
     lines = [
         "# Learning per env step: ecode PPO against SB3 PPO on fixed designs",
         "",
@@ -133,7 +138,9 @@ def to_markdown(table: list[dict], steps: int, episodes: int, command: str) -> s
         "episodes; a seed's number is the mean of those. Mean ± standard error over seeds, and the ratio to SB3's "
         "mean on the same env. Steps/s are wall-clock rates under whatever shared the machine (not a speed claim).",
         "",
-        f"Command: `{command}`",
+        "Commands (each row came from one of them; run again, a command skips the rows it has made):",
+        "",
+        *(f"- `{command}`" for command in commands),
         "",
         f"Machine: {platform.machine()}, {platform.processor() or 'unknown CPU'}, torch {torch.__version__}.",
         "",
@@ -143,11 +150,19 @@ def to_markdown(table: list[dict], steps: int, episodes: int, command: str) -> s
     for t in table:
         per_seed = ", ".join(f"{m:.1f}" for m in t["per_seed"])
         ratio = f"{t['vs_sb3']:.2f}" if t["vs_sb3"] is not None else "–"
+        mean = f"{t['mean']:.1f} ± {t['sem']:.1f}" if len(t["seeds"]) > 1 else f"{t['mean']:.1f}"  # one seed: no s.e.
         lines.append(
-            f"| {t['env']} | {t['method']} | {len(t['seeds'])} | {per_seed} | "
-            f"{t['mean']:.1f} ± {t['sem']:.1f} | {ratio} | {t['steps_per_s']:,.0f} |"
+            f"| {t['env']} | {t['method']} | {len(t['seeds'])} | {per_seed} | {mean} | {ratio} | "
+            f"{t['steps_per_s']:,.0f} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def write_report(jsonl: Path, steps: int, episodes: int, command: str) -> None:
+    """Rewrite the markdown beside ``jsonl`` from all its rows at ``steps``."""
+    rows = [r for r in load_rows(jsonl) if r["budget"] == steps]
+    if rows:
+        jsonl.with_suffix(".md").write_text(to_markdown(summarize(rows), steps, episodes, commands_of(rows, command)))
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -172,7 +187,7 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(1)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    jsonl, markdown = out.with_suffix(".jsonl"), out.with_suffix(".md")
+    jsonl = out.with_suffix(".jsonl")
     command = shlex.join(["python", "-m", "benchmarks.sample_efficiency", *(sys.argv[1:] if argv is None else argv)])
     methods = [(label_of(s), s) for s in args.settings] + ([] if args.no_sb3 else [("sb3", None)])
     for seed in args.seeds:
@@ -186,15 +201,15 @@ def main(argv: list[str] | None = None) -> None:
                     if setting is None
                     else ecode_run(env, setting, seed, args.steps, args.episodes, args.nthread)
                 )
-                row = {"env": env, "method": method, "seed": seed, "budget": args.steps, **run}
+                row = {"env": env, "method": method, "seed": seed, "budget": args.steps, "command": command, **run}
                 with jsonl.open("a") as f:
                     f.write(json.dumps(row) + "\n")
                 print(
                     f"{env} {method} seed {seed}: {statistics.fmean(run['returns']):.1f} ({run['wall_s']:.0f} s)",
                     flush=True,
                 )
-                rows = [r for r in load_rows(jsonl) if r["budget"] == args.steps]
-                markdown.write_text(to_markdown(summarize(rows), args.steps, args.episodes, command))
+                write_report(jsonl, args.steps, args.episodes, command)
+    write_report(jsonl, args.steps, args.episodes, command)
 
 
 if __name__ == "__main__":

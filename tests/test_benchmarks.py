@@ -112,3 +112,31 @@ def test_grad_clip_share_recovers_the_norms_before_the_clip():
         assert r["actor"] ** 2 + r["critic"] ** 2 == pytest.approx(r["total"] ** 2, rel=1e-3)
     rows = summarize(records)
     assert rows[0]["clipped"] == 1.0 and rows[0]["scale"] < 1.0
+
+
+def test_sample_efficiency_report_names_the_command_of_every_row(tmp_path):
+    from benchmarks.sample_efficiency import write_report
+
+    def row(method, seed, command=None):
+        extra = {} if command is None else {"command": command}
+        return {
+            "env": "hopper",
+            "method": method,
+            "seed": seed,
+            "budget": 100,
+            **extra,
+            "steps": 100,
+            "wall_s": 1.0,
+            "train_score": None,
+            "returns": [float(seed), float(seed) + 2],
+        }
+
+    jsonl = tmp_path / "hopper.jsonl"
+    rows = [row("defaults", 0, "cmd A"), row("defaults", 1, "cmd A"), row("x=1", 0, "cmd B"), row("old", 0)]
+    jsonl.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    write_report(jsonl, 100, 2, "cmd C")
+    text = jsonl.with_suffix(".md").read_text()
+    # each command once, in the order its rows appear; a row without one counts as this command's
+    assert re.findall(r"^- `(.*)`$", text, re.M) == ["cmd A", "cmd B", "cmd C"]
+    assert "| hopper | defaults | 2 | 1.0, 2.0 | 1.5 ± 0.5 |" in text
+    assert "| hopper | x=1 | 1 | 1.0 | 1.0 | –" in text  # one seed has no standard error

@@ -40,8 +40,16 @@ Record = tuple[dict, list[dict]]  # (summary, trials)
 
 
 def run_id(summary: dict) -> list:
-    """``[env, scheduler, seed, settings, budget_steps]`` of a run's summary (its row's identity)."""
-    return [summary.get(key) or ("" if key == "settings" else None) for key in RUN_ID_KEYS]
+    """``[env, scheduler, seed, settings, budget_steps]`` of a run's summary (its row's identity): a missing key
+    is None, and missing settings are ``""``.
+
+    Examples:
+        >>> run_id({"env": "cartpole", "scheduler": "ecode", "seed": 0, "settings": None, "budget_steps": 100})
+        ['cartpole', 'ecode', 0, '', 100]
+    """
+    identity = [summary.get(key) for key in RUN_ID_KEYS]
+    identity[RUN_ID_KEYS.index("settings")] = identity[RUN_ID_KEYS.index("settings")] or ""
+    return identity
 
 
 def holds_data(folder: str | Path) -> bool:

@@ -1,0 +1,24 @@
+"""Compact run data: run identities and round trips."""
+
+import gzip
+import json
+
+from ecode.rundata import TRIALS_FILE, load_data, merge_data, run_id, write_data
+
+
+def summary(seed, settings=""):
+    return {"env": "hopper", "scheduler": "ecode", "seed": seed, "settings": settings, "budget_steps": 100}
+
+
+def test_seed_zero_is_stored_as_zero_not_as_missing(tmp_path):
+    write_data(tmp_path, [(summary(0), [{"trial_id": 0}]), (summary(None), [{"trial_id": 1}])])
+    with gzip.open(tmp_path / TRIALS_FILE, "rt") as lines:
+        seeds = [json.loads(line)["run"][2] for line in lines]
+    assert seeds == [0, None]
+    assert [trials for _, trials in load_data(tmp_path)] == [[{"trial_id": 0}], [{"trial_id": 1}]]
+
+
+def test_missing_settings_and_empty_settings_are_one_run():
+    assert run_id(summary(3, settings=None)) == run_id(summary(3)) == ["hopper", "ecode", 3, "", 100]
+    merged = merge_data([(summary(3, None), [{"trial_id": 0}])], [(summary(3), [{"trial_id": 1}])])
+    assert merged == [(summary(3), [{"trial_id": 1}])]

@@ -156,14 +156,17 @@ def plot_search(run: Run, out: Path) -> Path:
 
 def final_policy_spans(run: Run) -> list[tuple[int, int]]:
     """The PPO iteration spans ``[first, end)`` (``trials.jsonl``'s ``ppo_iterations``) that trained the
-    final evaluation's policy, in order: the shared UPN's every trial (up to the best one's end, with
-    ``final_policy=best``), or a per-design policy's trials of the best design's configuration. Empty
-    for runs whose trials do not record their spans."""
+    final evaluation's policy, in order: the shared UPN's every trial (up to the best one's end with
+    ``final_policy=best``, up to the best design's last trial's end with ``latest``), or a per-design
+    policy's trials of the best design's configuration. Empty for runs whose trials do not record their spans."""
     s = run.summary
     best = next((t for t in run.trials if t["trial_id"] == s["best_trial"]), None)
     if best is None or "ppo_iterations" not in best:
         return []
-    end = None if s.get("final_policy", "best") == "last" else best["ppo_iterations"][1]
+    final_policy = s.get("final_policy", "best")
+    if final_policy == "latest":
+        best = max((t for t in run.trials if t["config_id"] == best["config_id"]), key=lambda t: t["trial_id"])
+    end = None if final_policy == "last" else best["ppo_iterations"][1]
     chosen = [
         t
         for t in run.trials

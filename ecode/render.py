@@ -3,7 +3,7 @@
 Writes into the run directory (or ``--out``):
 
 * ``best_design.gif``: one deterministic episode of the best design under the
-  policy of the best trial (``best_policy.pt``);
+  policy the run kept for it (``best_policy.pt``, see ``final_policy``);
 * ``designs.png``: the default design and the found design side by side, at
   their spawn pose, each in a panel of its own under its title and above its
   parameter values.
@@ -430,7 +430,7 @@ def _load_run(run_dir: Path) -> tuple[dict, dict, dict]:
 
 
 def load_best_policy(run_dir: str | Path, num_envs: int = 1, seed: int = 0):
-    """A finished run's best design as an env of ``num_envs`` sub-envs, and the actor of its best trial.
+    """A finished run's best design as an env of ``num_envs`` sub-envs, and the actor the run kept for it.
 
     Returns ``(summary, config, env, actor)``: the run's ``summary.json`` and config, the design-conditioned env
     of the best design and the actor loaded with ``best_policy.pt``.

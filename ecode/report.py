@@ -241,6 +241,31 @@ TABLES = ("table2", "table3", "table4", "designs")
 BOOTSTRAP_SAMPLES = 2000
 
 
+#: what each ``final_policy`` plays, for the report's first paragraph
+FINAL_POLICY_TEXT = {
+    "latest": "the best design's policy when its last trial ended",
+    "best": "the policy when the best trial ended, the same as `latest` where the best design did not train again",
+    "last": "the policy at the end of the search",
+}
+
+
+def final_policy_counts(runs: list[Run]) -> str:
+    """How many runs used each ``final_policy``, and what it plays.
+
+    Examples:
+        >>> final_policy_counts([Run(Path("."), {"final_policy": "latest"})] * 2)
+        "`latest` for 2 runs: the best design's policy when its last trial ended"
+    """
+    counts: dict[str, int] = {}
+    for run in runs:
+        name = run.summary.get("final_policy", "best")
+        counts[name] = counts.get(name, 0) + 1
+    return "; ".join(
+        f"`{name}` for {n} run{'s' if n > 1 else ''}: {FINAL_POLICY_TEXT.get(name, name)}"
+        for name, n in sorted(counts.items(), key=lambda item: -item[1])
+    )
+
+
 def report(runs: list[Run], tables: Sequence[str] = TABLES, title: str = "ecode results", note: str = "") -> str:
     """The markdown report of ``runs``: the parts of :data:`TABLES` named in ``tables``, under ``title`` and a
     ``note`` paragraph (what the page tests, say)."""
@@ -251,9 +276,9 @@ def report(runs: list[Run], tables: Sequence[str] = TABLES, title: str = "ecode 
     lines = [
         f"# {title}",
         "",
-        f"{len(runs)} runs. Final return: deterministic episodes of each run's best design "
-        "(under the policy of its best trial unless the run set `final_policy=last`); mean ± standard error "
-        "over seeds (n = seeds). Paper: ECoDe paper Table 2 (10 seeds).",
+        f"{len(runs)} runs. Final return: deterministic episodes of each run's best design under the policy "
+        f"its `final_policy` names ({final_policy_counts(runs)}); mean ± standard error over seeds (n = seeds). "
+        "Paper: ECoDe paper Table 2 (10 seeds).",
         "",
         *([note, ""] if note else []),
     ]

@@ -9,7 +9,7 @@ the best design and writes the run's results:
 * ``best_design.json`` — the best design, name -> value in its own units;
 * ``best_design.xml`` — for MuJoCo robots, the best design's compiled model (MJCF);
 * ``policy.pt`` — the final policy bank (trainer state);
-* ``best_policy.pt`` — the policy weights as they were when the best trial ended;
+* ``best_policy.pt`` — the policy weights the final evaluation kept for the best design (see ``final_policy``);
 * ``checkpoint.pt`` — the search state after the last completed trial, and the progress of the trials
   running then, at most ``checkpoint_interval_s`` old (resume from it);
 * ``logs/`` — per-trial metrics through a TorchRL logger (CSV by default).
@@ -58,8 +58,8 @@ from ecode.upn import PPOConfig, PPOTrainer
 
 log = logging.getLogger("ecode")
 CHECKPOINT = "checkpoint.pt"
-#: which policy the final evaluation of the best design uses
-FINAL_POLICIES = ("best", "last")
+#: which policy the final evaluation of the best design uses (see ``EcodeConfig.final_policy``)
+FINAL_POLICIES = ("best", "latest", "last")
 
 
 def seed_everything(seed: int) -> None:
@@ -157,6 +157,9 @@ def _finite(x: float) -> float | None:
 VOLATILE_KEYS = ("progress", "logger", "resume", "render", "checkpoint_interval_s")
 #: recorded config keys that change a run's speed, never its numbers: a resumed run may differ in them
 SPEED_KEYS = ("env.nthread",)
+#: recorded config keys that change only the final evaluation, never the search: a finished run resumed with
+#: others is evaluated again under them
+EVALUATION_KEYS = ("final_policy", "final_eval_episodes")
 
 
 def run_config(cfg: DictConfig) -> dict:
@@ -179,11 +182,13 @@ class Ledger:
 @dataclass
 class SearchState:
     """What a search has done so far, beyond the scheduler's and trainer's own state: the ledger, the journal of
-    finished trials and the policy as it was when the best trial so far ended."""
+    finished trials, the policy as it was when the best trial so far ended (``best_weights``) and as it was when
+    the best design's last trial so far ended (``latest_weights``)."""
 
     ledger: Ledger = field(default_factory=Ledger)
     journal: list[dict] = field(default_factory=list)
     best_weights: dict | None = None
+    latest_weights: dict | None = None
     settings: str = ""  # the run's non-default overrides, as its directory names them
     #: where the checkpoint left the trial group it was taken in (PPO iterations and env steps done), if it was
     rung_progress: dict | None = None
@@ -200,9 +205,9 @@ def resume_search(ckpt_path: Path, config: dict, scheduler, trainer, settings: s
         return SearchState(settings=settings)
     run_dir = ckpt_path.parent
     saved = load_checkpoint(ckpt_path)
-    diff, added, speed = config_diff(saved["config"], config, speed_keys=SPEED_KEYS)
+    diff, added, speed = config_diff(saved["config"], config, speed_keys=SPEED_KEYS + EVALUATION_KEYS)
     if speed:
-        log.info("resuming %s with other speed settings (%s)", run_dir, "; ".join(speed))
+        log.info("resuming %s with other speed or evaluation settings (%s)", run_dir, "; ".join(speed))
     if added:  # a run started by an earlier ecode: its settings since added take their current values
         log.warning("%s was started before these settings existed; resuming with %s", run_dir, ", ".join(added))
     if diff:
@@ -213,7 +218,17 @@ def resume_search(ckpt_path: Path, config: dict, scheduler, trainer, settings: s
     scheduler.load_state_dict(saved["scheduler"])
     trainer.load_state_dict(saved["trainer"])
     set_rng_state(saved["rng"])
-    state = SearchState(Ledger(**saved["ledger"]), saved["journal"], saved["best_weights"], saved.get("settings", ""))
+    ledger = Ledger(**saved["ledger"])
+    state = SearchState(ledger, saved["journal"], saved["best_weights"], settings=saved.get("settings", ""))
+    if "latest_weights" in saved:
+        state.latest_weights = saved["latest_weights"]
+    else:  # written by an ecode that kept only the best trial's policy
+        state.latest_weights = latest_of_older_run(state, scheduler, trainer)
+        if state.latest_weights is None and state.journal and config.get("final_policy") == "latest":
+            raise CheckpointError(
+                f"{run_dir} was checkpointed by an ecode that kept only the best trial's policy, and the best "
+                "design trained again before other designs did: resume it with final_policy=best or final_policy=last"
+            )
     log.info("resuming %s after %d trials (%d env steps)", run_dir, state.ledger.n_trials, state.ledger.env_steps)
     if "rung" in saved:  # checkpointed inside a trial group: the group goes on from there
         rung = saved["rung"]
@@ -246,6 +261,7 @@ def save_search(ckpt_path: Path, config: dict, scheduler, trainer, state: Search
             "ledger": asdict(state.ledger),
             "journal": state.journal,
             "best_weights": state.best_weights,
+            "latest_weights": state.latest_weights,
             "settings": state.settings,
         },
     )
@@ -298,12 +314,37 @@ def tell_results(scheduler, space, trials, results, ledger: Ledger, logger, firs
     return records
 
 
+def latest_of_older_run(state: SearchState, scheduler, trainer) -> dict | None:
+    """The best design's latest policy for a checkpoint written before ``latest_weights`` was kept, where its
+    journal shows which it is: the best trial's own if the best design never trained again, else its current
+    policy if nothing else trained after it (its own per-design policy, or a shared UPN whose last trials were
+    the best design's). None where neither holds."""
+    if not state.journal or state.best_weights is None:
+        return None
+    best_trial, _ = scheduler.best()
+    own = [t for t in state.journal if t["config_id"] == best_trial.config_id]
+    if own[-1]["trial_id"] == best_trial.trial_id:
+        return state.best_weights
+    if trainer.policy_mode != "shared":
+        return trainer.weights(best_trial.design, best_trial.config_id)
+    ends = [t.get("ppo_iterations", [None, None])[1] for t in state.journal]
+    if None not in ends and own[-1]["ppo_iterations"][1] == max(ends):
+        return trainer.weights(best_trial.design, best_trial.config_id)
+    return None
+
+
+def kept_weights(cfg: DictConfig, state: SearchState) -> dict | None:
+    """The policy kept for the best design (``best_policy.pt``): the best design's latest under
+    ``final_policy=latest``, else the best trial's (``last`` evaluates the final policy, ``policy.pt``)."""
+    return state.latest_weights if cfg.final_policy == "latest" else state.best_weights
+
+
 def final_evaluation(cfg: DictConfig, scheduler, trainer, state: SearchState) -> tuple[list[float], str | None]:
     """Deterministic episodes of the best design under ``final_policy``'s policy: ``(returns, error)``, the
     error set (and no returns) when the design cannot be simulated."""
     best_trial, _ = scheduler.best()
     try:
-        weights = state.best_weights if cfg.final_policy == "best" else None
+        weights = None if cfg.final_policy == "last" else kept_weights(cfg, state)
         final = trainer.evaluate(
             best_trial.design, int(cfg.final_eval_episodes), key=best_trial.config_id, weights=weights
         )
@@ -356,8 +397,9 @@ def write_results(run_dir: Path, cfg: DictConfig, summary: dict, scheduler, trai
         export_design_xml(cfg.env.name, best_trial.design, run_dir / "best_design.xml")
     (run_dir / "best_design.json").write_text(json.dumps(summary["best_design"], indent=2) + "\n")
     torch.save(trainer.state_dict(), run_dir / "policy.pt")
-    if state.best_weights is not None:
-        torch.save(state.best_weights, run_dir / "best_policy.pt")
+    kept = kept_weights(cfg, state)
+    if kept is not None:
+        torch.save(kept, run_dir / "best_policy.pt")
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
 
 
@@ -423,8 +465,10 @@ class _Search:
         state.ledger.wall_time_s += time.perf_counter() - tick
         state.journal.extend(records)
         best_trial, best_score = scheduler.best()
-        if any(t.trial_id == best_trial.trial_id for t in trials):
-            state.best_weights = trainer.weights(best_trial.design, best_trial.config_id)
+        if any(t.config_id == best_trial.config_id for t in trials):  # the best design trained in this group
+            state.latest_weights = trainer.weights(best_trial.design, best_trial.config_id)
+            if any(t.trial_id == best_trial.trial_id for t in trials):
+                state.best_weights = state.latest_weights
         save_search(self.run_dir / CHECKPOINT, self.config, scheduler, trainer, state)
         for record in records:
             journal_file.write(json.dumps(record) + "\n")

@@ -37,7 +37,7 @@ def assert_one_line_error(out, *fragments):
         (["env=robot"], ["env=robot needs env.robot=<path of a robot YAML>"]),
         (["env=robot", "env.robot=/no/such.yaml"], ["/no/such.yaml"]),
         (["logger=foo"], ["logger=foo is unknown", "csv, tensorboard, wandb, mlflow"]),
-        (["final_policy=first"], ["final_policy='first' is invalid", "best, last"]),
+        (["final_policy=first"], ["final_policy='first' is invalid", "best, latest, last"]),
         (["checkpoint_interval_s=-1"], ["checkpoint_interval_s=-1.0 is invalid", "seconds >= 0"]),
         (["resume=/nonexistent/run"], ["resume=/nonexistent/run is invalid", "checkpoint.pt"]),
         (["device=tpu"], ["device='tpu' is invalid", "cpu, cuda or cuda:N"]),

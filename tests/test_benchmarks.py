@@ -140,3 +140,36 @@ def test_sample_efficiency_report_names_the_command_of_every_row(tmp_path):
     assert re.findall(r"^- `(.*)`$", text, re.M) == ["cmd A", "cmd B", "cmd C"]
     assert "| hopper | defaults | 2 | 1.0, 2.0 | 1.5 ± 0.5 |" in text
     assert "| hopper | x=1 | 1 | 1.0 | 1.0 | –" in text  # one seed has no standard error
+
+
+def test_final_policy_finds_the_best_and_the_last_trial_of_each_shared_run(tmp_path):
+    import gzip
+
+    from benchmarks.final_policy import load_trials, trial_rows
+
+    def trial(run, trial_id, score, span, config_id=0, failed=False):
+        return {
+            "run": run,
+            "trial_id": trial_id,
+            "config_id": config_id,
+            "bracket": trial_id,
+            "rung": 0,
+            "score": score,
+            "ppo_iterations": span,
+            "failed": failed,
+        }
+
+    ecode, hyperband = ["hopper", "ecode", 0, "", 100], ["hopper", "hyperband", 0, "", 100]
+    rows = [  # out of order: trials are taken in trial_id order
+        trial(ecode, 2, 5.0, [60, 100], config_id=1),
+        trial(ecode, 0, 9.0, [0, 40], config_id=1),
+        trial(ecode, 1, 99.0, [40, 60], failed=True),  # a failed trial is never the best one
+        trial(hyperband, 0, 1.0, [0, 10]),
+    ]
+    path = tmp_path / "trials.jsonl.gz"
+    with gzip.open(path, "wt") as f:
+        f.writelines(json.dumps(r) + "\n" for r in rows)
+    [row] = trial_rows(load_trials(path), envs=None)  # hyperband's per-design policies are not listed
+    assert (row["best"]["trial_id"], row["last"]["trial_id"]) == (0, 2)
+    assert row["after_best"] == pytest.approx(0.6) and row["last_is_best_config"]
+    assert trial_rows(load_trials(path), envs=["walker2d"]) == []

@@ -103,6 +103,19 @@ def test_training_curve_follows_the_final_policy(sweep):
             assert {t["config_id"] for t in owners} == {best["config_id"]}
 
 
+def test_training_curve_under_latest_runs_to_the_best_designs_last_trial(tmp_path):
+    from ecode.report import Run
+
+    def trial(trial_id, config_id, span):
+        return {"trial_id": trial_id, "config_id": config_id, "ppo_iterations": span}
+
+    trials = [trial(0, 0, [0, 4]), trial(1, 1, [0, 4]), trial(2, 1, [4, 10]), trial(3, 2, [10, 12])]
+    summary = {"best_trial": 1, "policy_mode": "shared", "final_policy": "latest"}
+    assert final_policy_spans(Run(tmp_path, summary, trials)) == [(0, 4), (4, 10)]  # up to config 1's last trial
+    assert final_policy_spans(Run(tmp_path, {**summary, "final_policy": "best"}, trials)) == [(0, 4)]
+    assert final_policy_spans(Run(tmp_path, {**summary, "final_policy": "last"}, trials))[-1] == (10, 12)
+
+
 def test_report_of_a_directory_without_runs_is_a_one_line_error(tmp_path):
     done = subprocess.run(
         [sys.executable, "-m", "ecode.report", str(tmp_path)], cwd=ROOT, capture_output=True, text=True

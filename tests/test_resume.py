@@ -4,6 +4,7 @@ import contextlib
 import errno
 import json
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -201,9 +202,61 @@ def test_a_run_resumes_with_another_physics_thread_count(tmp_path, caplog):
         run(cfg, tmp_path / "run")
     with caplog.at_level("INFO", logger="ecode"):
         summary = run(resumed, tmp_path / "run")
-    assert "with other speed settings (env.nthread: 2 -> 1)" in caplog.text
+    assert "with other speed or evaluation settings (env.nthread: 2 -> 1)" in caplog.text
     strip = lambda d: {k: v for k, v in d.items() if k not in VOLATILE}  # noqa: E731
     assert strip(summary) == strip(reference)  # the thread count changes no number
+
+
+def test_a_finished_run_resumed_with_another_final_policy_is_evaluated_again_under_it(reference_dir, tmp_path):
+    run_dir = tmp_path / "run"
+    shutil.copytree(reference_dir, run_dir)
+    saved = load_checkpoint(run_dir / "checkpoint.pt")
+
+    def kept_is(weights: dict) -> bool:
+        kept = torch.load(run_dir / "best_policy.pt")["actor"]
+        return all(torch.equal(kept[name], weights["actor"][name]) for name in kept)
+
+    assert kept_is(saved["latest_weights"])
+    out = cli(*SEARCH, "final_policy=best", f"hydra.run.dir={run_dir}")
+    assert out.returncode == 0, out.stderr
+    assert "other speed or evaluation settings (final_policy: latest -> best)" in out.stdout + out.stderr
+    trials, summary = outcome(run_dir)
+    assert trials == outcome(reference_dir)[0] and summary["final_policy"] == "best"
+    assert kept_is(saved["best_weights"])
+    out = cli(*SEARCH, f"hydra.run.dir={run_dir}")  # and back: the run's own numbers again
+    assert out.returncode == 0, out.stderr
+    assert outcome(run_dir) == outcome(reference_dir) and kept_is(saved["latest_weights"])
+
+
+def test_a_checkpoint_from_before_the_latest_policy_was_kept_gives_it_where_its_journal_tells_it(
+    reference_dir, tmp_path
+):
+    shutil.copytree(reference_dir, tmp_path / "run")
+    saved = load_checkpoint(tmp_path / "run" / "checkpoint.pt")
+    del saved["latest_weights"]  # as written by an ecode that kept only the best trial's policy
+    ecode.checkpoint.save_checkpoint(tmp_path / "run" / "checkpoint.pt", saved)
+    out = cli(*SEARCH, f"hydra.run.dir={tmp_path / 'run'}")  # per-design policies: the best design's own, as it is
+    assert out.returncode == 0, out.stderr
+    assert outcome(tmp_path / "run") == outcome(reference_dir)
+
+
+def test_the_latest_policy_of_an_older_shared_run_is_known_only_if_nothing_trained_after_the_best_design():
+    from types import SimpleNamespace
+
+    from ecode.runner import SearchState, latest_of_older_run
+
+    def journal(*spans):  # (config_id, first, end) of each trial, trial ids in order
+        return [{"trial_id": i, "config_id": c, "ppo_iterations": [a, b]} for i, (c, a, b) in enumerate(spans)]
+
+    best = SimpleNamespace(trial_id=0, config_id=7, design=(1.0,))
+    scheduler = SimpleNamespace(best=lambda: (best, 1.0))
+    trainer = SimpleNamespace(policy_mode="shared", weights=lambda design, key: {"current": key})
+    state = lambda spans: SearchState(journal=journal(*spans), best_weights={"best": 0})  # noqa: E731
+    assert latest_of_older_run(state([(7, 0, 2), (8, 2, 4)]), scheduler, trainer) == {"best": 0}  # never again
+    assert latest_of_older_run(state([(7, 0, 2), (8, 2, 4), (7, 4, 6)]), scheduler, trainer) == {"current": 7}
+    assert latest_of_older_run(state([(7, 0, 2), (7, 2, 4), (8, 4, 6)]), scheduler, trainer) is None
+    trainer.policy_mode = "per_design"  # its own policy trains on its own trials alone
+    assert latest_of_older_run(state([(7, 0, 2), (7, 2, 4), (8, 4, 6)]), scheduler, trainer) == {"current": 7}
 
 
 @contextlib.contextmanager

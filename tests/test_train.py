@@ -53,13 +53,30 @@ def test_cli_run_writes_summary_and_journal(tmp_path, scheduler, policy_mode, n_
     assert {"bracket", "rung", "design", "steps", "score", "wall_time_s"} <= trials[0].keys()
     assert max(t["score"] for t in trials) == summary["best_score"]
     assert (tmp_path / "policy.pt").exists()
-    assert summary["final_policy"] == "best" and set(torch.load(tmp_path / "best_policy.pt")) == {"actor", "critic"}
+    assert summary["final_policy"] == "latest" and set(torch.load(tmp_path / "best_policy.pt")) == {"actor", "critic"}
     assert json.loads((tmp_path / "best_design.json").read_text()) == summary["best_design"]
     # per-trial and per-PPO-iteration metrics through TorchRL's CSV logger
     logged = {f"{p.parent.name}/{p.stem}" for p in (tmp_path / "logs").rglob("*.csv")}
     assert {"trial/score", "trial/env_steps", "ppo/loss_objective", "ppo/loss_critic", "ppo/frames"} <= logged
     rows = (tmp_path / "logs" / "ecode" / "scalars" / "ppo" / "frames.csv").read_text().splitlines()
     assert sum(float(row.split(",")[1]) for row in rows) == summary["env_steps"]  # one row per PPO batch
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("final_policy,kept_is_final", [("latest", True), ("best", False)])
+def test_latest_final_policy_is_the_best_designs_policy_after_all_its_trials(tmp_path, final_policy, kept_is_final):
+    # per-design policies; on seed 6 the best design's promoted trial scores below its first one. Its policy ends
+    # its training with that last trial, so `latest` keeps its final policy and `best` the one of its first trial
+    out = cli("scheduler=hyperband", "seed=6", f"final_policy={final_policy}", f"hydra.run.dir={tmp_path}", *TINY)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    trials = [json.loads(line) for line in (tmp_path / "trials.jsonl").read_text().splitlines()]
+    best = next(t for t in trials if t["trial_id"] == summary["best_trial"])
+    assert [t["trial_id"] for t in trials if t["config_id"] == best["config_id"]][-1] > best["trial_id"]
+    kept = torch.load(tmp_path / "best_policy.pt")["actor"]
+    final = torch.load(tmp_path / "policy.pt", weights_only=False)["policies"][best["config_id"]]["actor"]
+    assert summary["final_policy"] == final_policy and kept.keys() == final.keys()
+    assert all(torch.equal(kept[name], final[name]) for name in kept) == kept_is_final
 
 
 @pytest.mark.slow

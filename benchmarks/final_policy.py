@@ -1,17 +1,20 @@
-"""Where a shared-UPN run's final policy comes from: the end of its best trial, or the end of the run.
+"""Which policy should play a run's best design at the end: its best trial's, its latest, or the final one.
 
 Usage:
     python -m benchmarks.final_policy [--trials docs/results/table2/trials.jsonl.gz] [--envs hopper walker2d]
                                        [--runs RUN_DIR ...] [--episodes 50]
                                        [--out benchmarks/results/final_policy/ecode]
 
-Under ``final_policy=best`` (the default) a shared-UPN run's final return is played by the UPN as it was when the
-best trial ended, so the PPO iterations after that point train the UPN but never reach the final return. From a
-table's collected trials this lists, run by run, the best trial's and the last trial's PPO-iteration spans and
-training scores, and the share of the run's iterations that came after the best trial. With ``--runs`` (finished
-shared-UPN run dirs made with ``final_policy=best``) it lists the same of each run and plays its best design
-under both policies, ``best_policy.pt`` and ``policy.pt``, for ``--episodes`` deterministic episodes from the
-same start states, with Welch's and the paired two-sided p-values over the runs.
+A run keeps three policies for its best design: the policy as it was when the best trial ended (``best``), as
+it was when the best design's last trial ended (``latest``) and at the end of the search (``last``). Under
+``final_policy=best`` a shared-UPN run's final return is played by the first, so the PPO iterations after the
+best trial train the UPN but never reach the final return. From a table's collected trials this lists, run by
+run, the best trial's and the last trial's PPO-iteration spans and training scores, and the share of the run's
+iterations that came after the best trial. With ``--runs`` (finished run dirs) it lists the same of each run and
+plays its best design under each policy the run kept, for ``--episodes`` deterministic episodes from the same
+start states, with the paired two-sided p-value of ``latest`` against ``best`` over the runs that have both.
+``best`` and ``latest`` come from the run's checkpoint; a checkpoint from before ecode kept ``latest`` has it
+only as ``best_policy.pt`` of a run evaluated under ``final_policy=latest``.
 """
 
 from __future__ import annotations
@@ -19,18 +22,21 @@ from __future__ import annotations
 import argparse
 import gzip
 import json
+import statistics
 import sys
 from collections import defaultdict
 from pathlib import Path
 
 import torch
 
-from benchmarks.eval_modes import evaluate_run
-from ecode.report import mean_se, welch_p_value
+from benchmarks.eval_modes import MODES, last_weights, play
+from ecode.checkpoint import load_checkpoint
+from ecode.render import load_best_policy
+from ecode.report import mean_se
 
 #: schedulers whose trials all train one shared UPN
 SHARED_SCHEDULERS = ("ecode",)
-POLICIES = ("best", "last")
+POLICIES = ("best", "latest", "last")
 
 
 def load_trials(path: Path) -> dict[tuple, list[dict]]:
@@ -66,19 +72,33 @@ def trial_rows(trials: dict[tuple, list[dict]], envs: list[str] | None) -> list[
     return [trial_row(k, trials[k]) for k in sorted(keys, key=lambda k: (k[0], k[2]))]
 
 
+def kept_policies(run_dir: Path, summary: dict) -> dict[str, dict]:
+    """The actor weights of each policy the run kept for its best design (see the module docstring)."""
+    saved = load_checkpoint(run_dir / "checkpoint.pt")
+    policies = {"best": saved["best_weights"]["actor"]}
+    if saved.get("latest_weights") is not None:
+        policies["latest"] = saved["latest_weights"]["actor"]
+    elif summary["final_policy"] == "latest":
+        policies["latest"] = torch.load(run_dir / "best_policy.pt", weights_only=True)["actor"]
+    policies["last"] = last_weights(str(run_dir), summary)
+    return policies
+
+
 def played_rows(run_dirs: list[str], episodes: int, seed: int) -> list[dict]:
-    """Each run's trials (``trial_row``) and its best design played under its best trial's policy and its
-    final one."""
+    """Each run's trials (``trial_row``) and its best design played under each policy it kept."""
     rows = []
-    for run in run_dirs:
-        summary = json.loads((Path(run) / "summary.json").read_text())
-        if summary["final_policy"] != "best":
-            raise ValueError(f"{run} was made with final_policy={summary['final_policy']}: give runs of best")
-        trials = [json.loads(line) for line in (Path(run) / "trials.jsonl").read_text().splitlines()]
+    for run in map(Path, run_dirs):
+        summary = json.loads((run / "summary.json").read_text())
+        trials = [json.loads(line) for line in (run / "trials.jsonl").read_text().splitlines()]
         row = trial_row((summary["env"], summary["scheduler"], summary["seed"]), trials)
-        row.update(run=str(run), final_return=summary["final_return_mean"], played={})
-        for policy in POLICIES:
-            row["played"][policy] = evaluate_run(run, episodes, seed, policy)["mode"]["return_mean"]
+        row.update(run=str(run), final_policy=summary["final_policy"], final_return=summary["final_return_mean"])
+        _, _, env, actor = load_best_policy(run, num_envs=episodes, seed=seed)
+        row["played"] = {}
+        for name, weights in kept_policies(run, summary).items():
+            actor.load_state_dict(weights)
+            returns, _, _ = play(env, actor, episodes, MODES["mode"], seed)
+            row["played"][name] = statistics.fmean(returns)
+        env.close()
         rows.append(row)
         print(json.dumps(row), flush=True)
     return rows
@@ -123,29 +143,43 @@ def played_markdown(rows: list[dict], episodes: int) -> list[str]:
         "",
         *trials_markdown(rows),
         "",
-        "| run | seed | last trial is the best design's | final return (10 episodes) | best trial's policy | "
-        "final policy |",
-        "|---|---|---|---|---|---|",
+        "| run | seed | last trial is the best design's | final return (10 episodes, its `final_policy`) | "
+        + " | ".join(f"`{name}`" for name in POLICIES)
+        + " |",
+        "|---|---|---|---|" + "---|" * len(POLICIES),
     ]
     for row in rows:
+        cells = [f"{row['played'][name]:.1f}" if name in row["played"] else "–" for name in POLICIES]
         lines.append(
             f"| {row['run']} | {row['seed']} | {'yes' if row['last_is_best_config'] else 'no'} | "
-            f"{row['final_return']:.1f} | {row['played']['best']:.1f} | {row['played']['last']:.1f} |"
+            f"{row['final_return']:.1f} (`{row['final_policy']}`) | " + " | ".join(cells) + " |"
         )
-    best, last = [r["played"]["best"] for r in rows], [r["played"]["last"] for r in rows]
-    lines += [
-        "",
-        "| runs | best trial's policy | final policy | Welch p | paired p |",
-        "|---|---|---|---|---|",
-        "| {} | {:.1f} ± {:.1f} | {:.1f} ± {:.1f} | {} | {} |".format(
-            len(rows), *mean_se(best), *mean_se(last), _p(welch_p_value(best, last)), _p(paired_p_value(best, last))
-        ),
-    ]
+    both = [r["played"] for r in rows if {"best", "latest"} <= r["played"].keys()]
+    best, latest = [p["best"] for p in both], [p["latest"] for p in both]
+    if both:
+        lines += [
+            "",
+            "| runs with both | `best` | `latest` | `latest` higher | paired p |",
+            "|---|---|---|---|---|",
+            "| {} | {:.1f} ± {:.1f} | {:.1f} ± {:.1f} | {} of {} | {} |".format(
+                len(both),
+                *mean_se(best),
+                *mean_se(latest),
+                sum(b < a for b, a in zip(best, latest)),
+                len(both),
+                _p(paired_p_value(latest, best)),
+            ),
+        ]
     return lines
 
 
 def to_markdown(trials: list[dict], played: list[dict], episodes: int, command: str) -> str:
-    lines = ["# Shared-UPN runs: the best trial's policy against the final one", "", f"Produced by `{command}`.", ""]
+    lines = [
+        "# The best trial's policy, the best design's latest and the final one",
+        "",
+        f"Produced by `{command}`.",
+        "",
+    ]
     if trials:
         lines += ["Trials of the collected runs (training scores):", "", *trials_markdown(trials), ""]
     if played:
@@ -157,7 +191,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--trials", type=Path, help="a table's trials.jsonl.gz")
     parser.add_argument("--envs", nargs="+", help="envs of --trials to list (default: all)")
-    parser.add_argument("--runs", nargs="+", default=[], help="finished shared-UPN run dirs to play")
+    parser.add_argument("--runs", nargs="+", default=[], help="finished run dirs to play")
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=12345, help="seed of the start states")
     parser.add_argument("--out", help="path stem for .md and .json (default: print only)")

@@ -95,10 +95,9 @@ class RunConfig:
     seed: int = 0
     budget: BudgetConfig = field(default_factory=BudgetConfig)  # total_steps: env steps for the whole search
     final_eval_episodes: int = 10  # deterministic episodes of the best design for summary.json
-    #: latest: the policy as it was when the best design's last trial ended (its best trial's, or a later one's:
-    #: the best design's policy after all the training it got) | best: as it was when the best trial ended | last:
-    #: the final one
-    final_policy: str = "latest"
+    #: best: the policy as it was when the best trial ended (the paper's best design-policy pair) | latest: as it
+    #: was when the best design's last trial ended (its best trial's, or a later one's) | last: the final one
+    final_policy: str = "best"
     concurrent_trials: bool = True  # shared UPN: train the trials of a rung together, in one batched env
     torch_threads: int = 1  # small MLPs on few cores train fastest on one thread
     #: where the policy, the PPO update and the collector's tensors live (and the physics, on env.backend=warp):

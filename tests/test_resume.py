@@ -216,16 +216,16 @@ def test_a_finished_run_resumed_with_another_final_policy_is_evaluated_again_und
         kept = torch.load(run_dir / "best_policy.pt")["actor"]
         return all(torch.equal(kept[name], weights["actor"][name]) for name in kept)
 
-    assert kept_is(saved["latest_weights"])
-    out = cli(*SEARCH, "final_policy=best", f"hydra.run.dir={run_dir}")
-    assert out.returncode == 0, out.stderr
-    assert "other speed or evaluation settings (final_policy: latest -> best)" in out.stdout + out.stderr
-    trials, summary = outcome(run_dir)
-    assert trials == outcome(reference_dir)[0] and summary["final_policy"] == "best"
     assert kept_is(saved["best_weights"])
+    out = cli(*SEARCH, "final_policy=latest", f"hydra.run.dir={run_dir}")
+    assert out.returncode == 0, out.stderr
+    assert "other speed or evaluation settings (final_policy: best -> latest)" in out.stdout + out.stderr
+    trials, summary = outcome(run_dir)
+    assert trials == outcome(reference_dir)[0] and summary["final_policy"] == "latest"
+    assert kept_is(saved["latest_weights"])
     out = cli(*SEARCH, f"hydra.run.dir={run_dir}")  # and back: the run's own numbers again
     assert out.returncode == 0, out.stderr
-    assert outcome(run_dir) == outcome(reference_dir) and kept_is(saved["latest_weights"])
+    assert outcome(run_dir) == outcome(reference_dir) and kept_is(saved["best_weights"])
 
 
 def test_a_checkpoint_from_before_the_latest_policy_was_kept_gives_it_where_its_journal_tells_it(
@@ -235,9 +235,13 @@ def test_a_checkpoint_from_before_the_latest_policy_was_kept_gives_it_where_its_
     saved = load_checkpoint(tmp_path / "run" / "checkpoint.pt")
     del saved["latest_weights"]  # as written by an ecode that kept only the best trial's policy
     ecode.checkpoint.save_checkpoint(tmp_path / "run" / "checkpoint.pt", saved)
-    out = cli(*SEARCH, f"hydra.run.dir={tmp_path / 'run'}")  # per-design policies: the best design's own, as it is
+    out = cli(*SEARCH, "final_policy=latest", f"hydra.run.dir={tmp_path / 'run'}")  # per-design: its own policy
     assert out.returncode == 0, out.stderr
-    assert outcome(tmp_path / "run") == outcome(reference_dir)
+    trials, summary = outcome(tmp_path / "run")
+    assert summary["final_policy"] == "latest"
+    best = next(t["config_id"] for t in trials if t["trial_id"] == summary["best_trial"])
+    kept = torch.load(tmp_path / "run" / "best_policy.pt")["actor"]
+    assert all(torch.equal(kept[name], saved["trainer"]["policies"][best]["actor"][name]) for name in kept)
 
 
 def test_the_latest_policy_of_an_older_shared_run_is_known_only_if_nothing_trained_after_the_best_design():

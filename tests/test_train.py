@@ -53,7 +53,7 @@ def test_cli_run_writes_summary_and_journal(tmp_path, scheduler, policy_mode, n_
     assert {"bracket", "rung", "design", "steps", "score", "wall_time_s"} <= trials[0].keys()
     assert max(t["score"] for t in trials) == summary["best_score"]
     assert (tmp_path / "policy.pt").exists()
-    assert summary["final_policy"] == "latest" and set(torch.load(tmp_path / "best_policy.pt")) == {"actor", "critic"}
+    assert summary["final_policy"] == "best" and set(torch.load(tmp_path / "best_policy.pt")) == {"actor", "critic"}
     assert json.loads((tmp_path / "best_design.json").read_text()) == summary["best_design"]
     # per-trial and per-PPO-iteration metrics through TorchRL's CSV logger
     logged = {f"{p.parent.name}/{p.stem}" for p in (tmp_path / "logs").rglob("*.csv")}

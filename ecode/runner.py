@@ -58,7 +58,7 @@ from ecode.upn import PPOConfig, PPOTrainer
 
 log = logging.getLogger("ecode")
 CHECKPOINT = "checkpoint.pt"
-#: which policy the final evaluation of the best design uses (see ``EcodeConfig.final_policy``)
+#: which policy the final evaluation of the best design uses (see ``RunConfig.final_policy``)
 FINAL_POLICIES = ("best", "latest", "last")
 
 

@@ -10,7 +10,9 @@ env steps, once with ``PPOTrainer`` per setting and once with SB3's ``PPO("MlpPo
 (one env, 2048-step rollouts, minibatch 64, 10 epochs, 2x64 tanh, a state-independent Gaussian), then plays
 ``--episodes`` deterministic episodes of each policy. A setting is a JSON object of ``PPOConfig`` fields laid
 over the env's defaults (what ``python -m ecode.train env=<env>`` runs); ``{}`` is the defaults themselves, and
-an optional ``"label"`` names it. ecode trains the whole budget as one trial, as a fixed-design run would.
+an optional ``"label"`` names it, and an optional ``"design"`` (parameter name to value, in the parameters' own
+units) replaces those parameters of the default design, so that a found design can be trained alone. ecode
+trains the whole budget as one trial, as a fixed-design run would.
 
 Each finished (env, setting, seed) is appended to ``<out>.jsonl`` at once and skipped when the command runs
 again, so a run that is cut off resumes; ``<out>.md`` is rewritten from all rows after each one. Wall times
@@ -50,15 +52,28 @@ def label_of(setting: dict) -> str:
     return " ".join(f"{k}={v}" for k, v in setting.items()) or "defaults"
 
 
+def design_of(env: str, overrides: dict[str, float]) -> tuple[float, ...]:
+    """The default design of ``env`` with the parameters named in ``overrides`` replaced; raises ValueError naming
+    an unknown parameter."""
+    space = get_design_space(env)
+    unknown = sorted(set(overrides) - set(space.names))
+    if unknown:
+        raise ValueError(f"design parameter {unknown[0]!r} is not one of {env}'s: {', '.join(space.names)}")
+    design = tuple(float(overrides.get(name, value)) for name, value in zip(space.names, space.default))
+    space.validate(design)
+    return design
+
+
 def ecode_run(env: str, setting: dict, seed: int, steps: int, episodes: int, nthread: int) -> dict:
-    """Train the default design of ``env`` for ``steps`` with ``PPOTrainer``; return its deterministic return."""
+    """Train a design of ``env`` (the default, or the setting's ``design``) for ``steps`` with ``PPOTrainer``;
+    return its deterministic return."""
     base, kwargs = default_settings(env)
     if "nthread" in kwargs:
         kwargs["nthread"] = nthread
-    fields = {k: v for k, v in setting.items() if k != "label"}
+    fields = {k: v for k, v in setting.items() if k not in ("label", "design")}
     cfg = dataclasses.replace(base, **fields)
+    design = design_of(env, setting.get("design", {}))
     trainer = PPOTrainer(functools.partial(make_env, env, **kwargs), cfg, seed=seed)
-    design = get_design_space(env).default
     torch.manual_seed(seed)
     try:
         start = time.perf_counter()
@@ -134,9 +149,10 @@ def to_markdown(table: list[dict], steps: int, episodes: int, commands: list[str
     lines = [
         "# Learning per env step: ecode PPO against SB3 PPO on fixed designs",
         "",
-        f"Each run trains the env's default design for {steps:,} env steps, then plays {episodes} deterministic "
-        "episodes; a seed's number is the mean of those. Mean ± standard error over seeds, and the ratio to SB3's "
-        "mean on the same env. Steps/s are wall-clock rates under whatever shared the machine (not a speed claim).",
+        "Each run trains one design (the env's default unless its method names another) "
+        f"for {steps:,} env steps, then plays {episodes} deterministic episodes; a seed's number is the mean of "
+        "those. Mean ± standard error over seeds, and the ratio to SB3's mean on the same env. Steps/s are "
+        "wall-clock rates under whatever shared the machine (not a speed claim).",
         "",
         "Commands (each row came from one of them; run again, a command skips the rows it has made):",
         "",
@@ -189,6 +205,12 @@ def main(argv: list[str] | None = None) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     jsonl = out.with_suffix(".jsonl")
     command = shlex.join(["python", "-m", "benchmarks.sample_efficiency", *(sys.argv[1:] if argv is None else argv)])
+    for env in args.envs:  # a bad design fails here, before hours of the other runs
+        for setting in args.settings:
+            try:
+                design_of(env, setting.get("design", {}))
+            except ValueError as error:
+                parser.error(f"--settings {label_of(setting)!r}: {error}")
     methods = [(label_of(s), s) for s in args.settings] + ([] if args.no_sb3 else [("sb3", None)])
     for seed in args.seeds:
         for env in args.envs:

@@ -173,3 +173,26 @@ def test_final_policy_finds_the_best_and_the_last_trial_of_each_shared_run(tmp_p
     assert (row["best"]["trial_id"], row["last"]["trial_id"]) == (0, 2)
     assert row["after_best"] == pytest.approx(0.6) and row["last_is_best_config"]
     assert trial_rows(load_trials(path), envs=["walker2d"]) == []
+
+
+def test_sample_efficiency_design_replaces_only_the_named_parameters():
+    from benchmarks.sample_efficiency import design_of
+    from ecode.envs import get_design_space
+
+    space = get_design_space("humanoid")
+    design = design_of("humanoid", {"left_foot_length": 1.4})
+    i = space.names.index("left_foot_length")
+    assert design[i] == 1.4
+    assert design[:i] + design[i + 1 :] == space.default[:i] + space.default[i + 1 :]
+    assert design_of("humanoid", {}) == space.default
+
+
+def test_sample_efficiency_rejects_a_bad_design_before_any_run(capsys):
+    from benchmarks.sample_efficiency import main
+
+    with pytest.raises(SystemExit):
+        main(["--envs", "hopper", "--no-sb3", "--settings", '{"label": "x", "design": {"wing": 1.0}}'])
+    assert "'wing' is not one of hopper's" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["--envs", "hopper", "--no-sb3", "--settings", '{"design": {"leg_length": 99.0}}'])
+    assert "leg_length" in capsys.readouterr().err

@@ -196,3 +196,48 @@ def test_sample_efficiency_rejects_a_bad_design_before_any_run(capsys):
     with pytest.raises(SystemExit):
         main(["--envs", "hopper", "--no-sb3", "--settings", '{"design": {"leg_length": 99.0}}'])
     assert "leg_length" in capsys.readouterr().err
+
+
+def _trial(config_id, bracket, rung, score, failed=False):
+    return {"config_id": config_id, "bracket": bracket, "rung": rung, "score": score, "failed": failed}
+
+
+def test_promotion_score_pairs_each_promoted_design_with_its_next_rung():
+    from benchmarks.promotion_score import promotion_groups, summarize
+
+    kept_order = [_trial(c, 0, 0, s) for c, s in enumerate([5.0, 3.0, 1.0, 0.0])]
+    kept_order += [_trial(c, 0, 1, s) for c, s in enumerate([50.0, 30.0, 10.0])]  # design 3 was not promoted
+    reversed_order = [_trial(c, 1, 0, s) for c, s in [(7, 3.0), (8, 2.0), (9, 1.0)]]
+    reversed_order += [_trial(7, 1, 1, 1.0), _trial(8, 1, 1, 2.0), _trial(9, 1, 1, 3.0, failed=True)]
+    groups = promotion_groups(kept_order + reversed_order)
+    assert groups == [[(5.0, 50.0), (3.0, 30.0), (1.0, 10.0)], [(3.0, 1.0), (2.0, 2.0)]]  # a failed trial drops out
+    runs = {
+        ("hopper", "ecode", 0): kept_order,
+        ("hopper", "ecode", 1): [
+            _trial(c, 0, r, s)
+            for c, r, s in [(0, 0, 1.0), (1, 0, 2.0), (2, 0, 3.0), (0, 1, 3.0), (1, 1, 2.0), (2, 1, 1.0)]
+        ],
+    }
+    (row,) = summarize(runs)
+    assert (row["runs"], row["groups"], row["rho_groups"]) == (2, 2, 2)
+    assert row["mean_rho"] == pytest.approx(0.0)  # +1 and -1
+    assert row["leader_kept"] == 0.5
+
+
+def test_promotion_score_rejects_a_dir_that_is_not_a_run(tmp_path, capsys):
+    from benchmarks.promotion_score import main
+
+    with pytest.raises(SystemExit):
+        main(["--trials", "--runs", str(tmp_path), "--out", str(tmp_path / "out")])
+    assert "not a run dir" in capsys.readouterr().err
+
+
+def test_promotion_score_ranks_training_scores_against_deterministic_returns(tmp_path):
+    from benchmarks.promotion_score import fixed_design_rows
+
+    rows = [{"env": "hopper", "train_score": s, "returns": [r, r]} for s, r in [(1, 30), (2, 20), (3, 10)]]
+    rows.append({"env": "hopper", "train_score": None, "returns": [0.0]})  # SB3's rows have no training score
+    rows += [{"env": "walker2d", "train_score": 1, "returns": [1.0]}]  # too few to rank
+    path = tmp_path / "rows.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    assert fixed_design_rows([path]) == [{"env": "hopper", "runs": 3, "rho": pytest.approx(-1.0)}]

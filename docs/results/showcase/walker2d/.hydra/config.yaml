@@ -51,6 +51,7 @@ final_eval_episodes: 10
 final_policy: best
 concurrent_trials: true
 torch_threads: 1
+device: cpu
 progress: false
 logger: csv
 render: false

@@ -601,12 +601,13 @@ def main(argv: Sequence[str] | None = None) -> None:
             raise ValueError("give run or sweep directories, or --collect FOLDER of collected runs")
         if args.collect and args.dirs:
             collect(args.dirs, args.collect)
-        runs = find_runs([args.collect] if args.collect else args.dirs) + (find_runs(args.also) if args.also else [])
+        own = find_runs([args.collect] if args.collect else args.dirs)
+        runs = own + (find_runs(args.also) if args.also else [])
         text = report(runs, args.tables, args.title, args.note)
         if args.plots:
             from ecode.plots import plot_all
 
-            figures = plot_all(runs, args.plots)
+            figures = plot_all(own, args.plots)  # the --also runs have their figures on their own pages
             base = Path(args.out).resolve().parent if args.out else Path.cwd()
             text += (
                 "\n## Figures\n\n"

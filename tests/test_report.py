@@ -244,3 +244,15 @@ def test_aggregate_normalises_on_the_papers_scale_and_brackets_the_iqm():
     iqm, low, high = iqm_with_ci({"a": [0.0, 0.5, 1.0, 1.5], "b": [0.8, 1.2]}, samples=300)
     assert low < iqm < high
     assert iqm_with_ci({"a": [1.0, 1.0], "b": [1.0]}, samples=50) == (1.0, 1.0, 1.0)
+
+
+def test_figures_come_from_the_reported_runs_not_the_also_runs(sweep, tmp_path):
+    from ecode.report import main
+
+    own = sorted(p for p in sweep.iterdir() if p.is_dir() and "_ecode_" in p.name)[0]
+    figures, page = tmp_path / "figures", tmp_path / "index.md"
+    main([str(own), "--also", str(sweep), "--plots", str(figures), "--out", str(page), "--tables", "table2"])
+    names = sorted(p.name for p in figures.iterdir())
+    assert any("_ecode_" in n for n in names)
+    assert not any("hyperband" in n for n in names)  # the --also runs are reported, not drawn
+    assert "HyperBand" in page.read_text()

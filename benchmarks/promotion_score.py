@@ -34,6 +34,7 @@ from omegaconf import OmegaConf
 from scipy.stats import spearmanr
 
 from benchmarks.final_policy import load_trials
+from benchmarks.sample_efficiency import load_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 MIN_RHO_GROUP = 3  # a rank correlation of two points is always ±1
@@ -93,11 +94,9 @@ def fixed_design_rows(paths: list[Path]) -> list[dict]:
     """Per env, over the rows of fixed-design runs: how many, and the Spearman ρ of the training score against
     the mean deterministic return."""
     by_env: dict[str, list[tuple[float, float]]] = defaultdict(list)
-    for path in paths:
-        for line in path.read_text().splitlines():
-            row = json.loads(line) if line.strip() else None
-            if row and row.get("train_score") is not None:
-                by_env[row["env"]].append((row["train_score"], statistics.fmean(row["returns"])))
+    for row in (row for path in paths for row in load_rows(path)):
+        if row.get("train_score") is not None:
+            by_env[row["env"]].append((row["train_score"], statistics.fmean(row["returns"])))
     return [
         {"env": env, "runs": len(pairs), "rho": float(spearmanr(*zip(*pairs)).statistic)}
         for env, pairs in sorted(by_env.items())

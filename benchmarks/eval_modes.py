@@ -26,6 +26,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from ecode.render import load_best_policy
 from ecode.report import mean_se
+from ecode.rundata import read_trials
 from ecode.upn.trainer import SHARED_KEY
 
 MODES = {"mode": ExplorationType.DETERMINISTIC, "sampled": ExplorationType.RANDOM}
@@ -63,7 +64,7 @@ def last_weights(run_dir: str, summary: dict) -> dict:
     policies = torch.load(Path(run_dir) / "policy.pt", weights_only=False)["policies"]
     if summary["policy_mode"] == "shared":
         return policies[SHARED_KEY]["actor"]
-    trials = [json.loads(line) for line in (Path(run_dir) / "trials.jsonl").read_text().splitlines()]
+    trials = read_trials(run_dir)
     best = next(t for t in trials if t["trial_id"] == summary["best_trial"])
     return policies[best["config_id"]]["actor"]
 

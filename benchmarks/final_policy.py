@@ -33,6 +33,7 @@ from benchmarks.eval_modes import MODES, last_weights, play
 from ecode.checkpoint import load_checkpoint
 from ecode.render import load_best_policy
 from ecode.report import mean_se
+from ecode.rundata import read_trials
 
 #: schedulers whose trials all train one shared UPN
 SHARED_SCHEDULERS = ("ecode",)
@@ -89,7 +90,7 @@ def played_rows(run_dirs: list[str], episodes: int, seed: int) -> list[dict]:
     rows = []
     for run in map(Path, run_dirs):
         summary = json.loads((run / "summary.json").read_text())
-        trials = [json.loads(line) for line in (run / "trials.jsonl").read_text().splitlines()]
+        trials = read_trials(run)
         row = trial_row((summary["env"], summary["scheduler"], summary["seed"]), trials)
         row.update(run=str(run), final_policy=summary["final_policy"], final_return=summary["final_return_mean"])
         _, _, env, actor = load_best_policy(run, num_envs=episodes, seed=seed)

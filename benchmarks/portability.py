@@ -26,6 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from ecode.rundata import read_trials
+
 ROOT = Path(__file__).resolve().parents[1]
 #: the portable settings: torch's kernels and MKL's on the code paths every x86-64 CPU runs, nothing compiled
 PORTABLE = {"env": {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}, "overrides": ["ppo.compile=false"]}
@@ -78,7 +80,7 @@ def run_search(env_name: str, budget: int, env_vars: dict, overrides: list[str])
                 (line for line in lines if "error" in line.lower()), "no error line"
             )
             return {"scores": [], "final_return": None, "wall_s": wall, "error": error.strip()[:160]}
-        trials = [json.loads(line) for line in (Path(run_dir) / "trials.jsonl").read_text().splitlines()]
+        trials = read_trials(run_dir)
         summary = json.loads((Path(run_dir) / "summary.json").read_text())
     return {"scores": [t["score"] for t in trials], "final_return": summary["final_return_mean"], "wall_s": wall}
 

@@ -35,6 +35,7 @@ from scipy.stats import spearmanr
 
 from benchmarks.final_policy import load_trials
 from benchmarks.sample_efficiency import load_rows
+from ecode.rundata import read_trials
 
 ROOT = Path(__file__).resolve().parents[1]
 MIN_RHO_GROUP = 3  # a rank correlation of two points is always ±1
@@ -43,7 +44,7 @@ MIN_RHO_GROUP = 3  # a rank correlation of two points is always ±1
 def run_dir_trials(run_dir: Path) -> tuple[tuple, list[dict]]:
     """One run dir's key (env, scheduler, seed), from the config Hydra saved there, and its trials so far."""
     config = OmegaConf.load(run_dir / ".hydra" / "config.yaml")
-    trials = [json.loads(line) for line in (run_dir / "trials.jsonl").read_text().splitlines() if line.strip()]
+    trials = read_trials(run_dir)
     return (config.env.name, config.scheduler.name, int(config.seed)), trials
 
 

@@ -16,6 +16,7 @@ from typing import Any
 from omegaconf import DictConfig
 
 from ecode.config import SETTINGS_EXCLUDED, check_overrides, compose, run_dir_suffix
+from ecode.rundata import read_trials
 
 __all__ = ["RunResult", "default_run_dir", "load_result", "run"]
 
@@ -97,9 +98,7 @@ def load_result(run_dir: str | Path) -> RunResult:
     summary_path = run_dir / "summary.json"
     if not summary_path.exists():
         raise ValueError(f"{run_dir} holds no summary.json: it is not a finished run")
-    journal = run_dir / "trials.jsonl"
-    trials = [json.loads(line) for line in journal.read_text().splitlines() if line] if journal.exists() else []
-    return RunResult(run_dir, json.loads(summary_path.read_text()), trials)
+    return RunResult(run_dir, json.loads(summary_path.read_text()), read_trials(run_dir))
 
 
 def run(

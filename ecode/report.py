@@ -34,7 +34,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ecode.rundata import holds_data, load_data, merge_data, write_data
+from ecode.rundata import holds_data, load_data, merge_data, read_trials, write_data
 
 __all__ = [
     "PAPER_FINAL_RETURN",
@@ -164,9 +164,7 @@ def _runs_under(dirs: Iterable[str | Path]) -> list[Run]:
             continue
         for summary_path in sorted(root.rglob("summary.json")):
             summary = json.loads(summary_path.read_text())
-            journal = summary_path.with_name("trials.jsonl")
-            trials = [json.loads(line) for line in journal.read_text().splitlines()] if journal.exists() else []
-            runs.append(Run(summary_path.parent, summary, trials))
+            runs.append(Run(summary_path.parent, summary, read_trials(summary_path.parent)))
     return runs
 
 

@@ -29,9 +29,21 @@ import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-__all__ = ["RUNS_FILE", "TRIALS_FILE", "holds_data", "load_data", "merge_data", "run_id", "write_data"]
+__all__ = [
+    "JOURNAL_FILE",
+    "RUNS_FILE",
+    "TRIALS_FILE",
+    "holds_data",
+    "load_data",
+    "merge_data",
+    "read_trials",
+    "run_id",
+    "write_data",
+]
 
 RUNS_FILE = "runs.jsonl"
+#: a run directory's journal, one line per finished trial (written by ecode.runner)
+JOURNAL_FILE = "trials.jsonl"
 TRIALS_FILE = "trials.jsonl.gz"
 #: what tells runs of an experiment apart
 RUN_ID_KEYS = ("env", "scheduler", "seed", "settings", "budget_steps")
@@ -55,6 +67,25 @@ def run_id(summary: dict) -> list:
 def holds_data(folder: str | Path) -> bool:
     """Whether ``folder`` holds collected run data."""
     return (Path(folder) / RUNS_FILE).exists()
+
+
+def read_trials(run_dir: str | Path) -> list[dict]:
+    """The trials a run directory has finished so far (its ``trials.jsonl``), in the order they ran; none if it
+    has no journal yet. A running run's journal is read as far as it is written.
+
+    Examples:
+        >>> import tempfile
+        >>> run_dir = Path(tempfile.mkdtemp())
+        >>> read_trials(run_dir)
+        []
+        >>> _ = (run_dir / JOURNAL_FILE).write_text('{"trial_id": 0, "score": 9.5}\\n\\n')
+        >>> read_trials(run_dir)
+        [{'trial_id': 0, 'score': 9.5}]
+    """
+    journal = Path(run_dir) / JOURNAL_FILE
+    if not journal.exists():
+        return []
+    return [json.loads(line) for line in journal.read_text().splitlines() if line.strip()]
 
 
 def load_data(folder: str | Path) -> list[Record]:

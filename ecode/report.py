@@ -264,6 +264,25 @@ def final_policy_counts(runs: list[Run]) -> str:
     )
 
 
+#: the paper's table each part sets its numbers beside
+PAPER_TABLE_OF_PART = {"table2": "Table 2 (10 seeds)", "table3": "Table 3 (10 seeds)", "table4": "Table 4 (64 cores)"}
+
+
+def paper_sources(tables: Sequence[str]) -> str:
+    """The sentence naming the paper's tables that the parts in ``tables`` compare against ("" for none).
+
+    Examples:
+        >>> paper_sources(["table3"])
+        " Paper: the ECoDe paper's Table 3 (10 seeds)."
+        >>> paper_sources(["table2", "table4"])
+        " Paper: the ECoDe paper's Table 2 (10 seeds) and Table 4 (64 cores)."
+        >>> paper_sources(["designs"])
+        ''
+    """
+    named = [PAPER_TABLE_OF_PART[part] for part in PAPER_TABLE_OF_PART if part in tables]
+    return f" Paper: the ECoDe paper's {' and '.join(named)}." if named else ""
+
+
 def report(runs: list[Run], tables: Sequence[str] = TABLES, title: str = "ecode results", note: str = "") -> str:
     """The markdown report of ``runs``: the parts of :data:`TABLES` named in ``tables``, under ``title`` and a
     ``note`` paragraph (what the page tests, say)."""
@@ -274,9 +293,9 @@ def report(runs: list[Run], tables: Sequence[str] = TABLES, title: str = "ecode 
     lines = [
         f"# {title}",
         "",
-        f"{len(runs)} runs. Final return: deterministic episodes of each run's best design under the policy "
-        f"its `final_policy` names ({final_policy_counts(runs)}); mean ± standard error over seeds (n = seeds). "
-        "Paper: ECoDe paper Table 2 (10 seeds).",
+        f"{len(runs)} run{'' if len(runs) == 1 else 's'}. Final return: deterministic episodes of each run's best "
+        f"design under the policy its `final_policy` names ({final_policy_counts(runs)}); mean ± standard error over "
+        "seeds (n = seeds)." + paper_sources(tables),
         "",
         *([note, ""] if note else []),
     ]

@@ -35,7 +35,7 @@ from scipy.stats import spearmanr
 
 from benchmarks.final_policy import load_trials
 from benchmarks.sample_efficiency import load_rows
-from ecode.rundata import read_trials
+from ecode.rundata import JOURNAL_FILE, read_trials
 
 ROOT = Path(__file__).resolve().parents[1]
 MIN_RHO_GROUP = 3  # a rank correlation of two points is always ±1
@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> None:
     for path in args.trials:
         runs.update({key[:3]: trials for key, trials in load_trials(Path(path)).items()})
     for run_dir in map(Path, args.runs):
-        if not (run_dir / "trials.jsonl").exists() or not (run_dir / ".hydra" / "config.yaml").exists():
+        if not (run_dir / JOURNAL_FILE).exists() or not (run_dir / ".hydra" / "config.yaml").exists():
             parser.error(f"--runs {run_dir}: not a run dir (it needs trials.jsonl and .hydra/config.yaml)")
         key, trials = run_dir_trials(run_dir)
         runs[key] = trials

@@ -42,7 +42,7 @@ __all__ = [
 ]
 
 RUNS_FILE = "runs.jsonl"
-#: a run directory's journal, one line per finished trial (written by ecode.runner)
+#: a run directory's journal, one line per finished trial, which ecode.runner appends to
 JOURNAL_FILE = "trials.jsonl"
 TRIALS_FILE = "trials.jsonl.gz"
 #: what tells runs of an experiment apart

@@ -53,6 +53,7 @@ from ecode.checkpoint import (
 )
 from ecode.envs import DesignFailure, env_names, export_design_xml, get_design_space, make_env
 from ecode.envs.mujoco import register_robot, robot_names
+from ecode.rundata import JOURNAL_FILE
 from ecode.schedulers import steps_per_unit
 from ecode.upn import PPOConfig, PPOTrainer
 
@@ -482,10 +483,10 @@ class _Search:
     def run(self) -> None:
         """Runs trials until the scheduler has none left; a Ctrl-C stops it after the next checkpoint."""
         cfg = self.cfg
-        _write_journal(self.run_dir / "trials.jsonl", self.state.journal)
+        _write_journal(self.run_dir / JOURNAL_FILE, self.state.journal)
         with (
             _sigint_noted() as interrupted,
-            open(self.run_dir / "trials.jsonl", "a") as journal_file,
+            open(self.run_dir / JOURNAL_FILE, "a") as journal_file,
             tqdm(
                 total=int(cfg.budget.total_steps),
                 initial=self.state.ledger.env_steps,

@@ -241,3 +241,26 @@ def test_promotion_score_ranks_training_scores_against_deterministic_returns(tmp
     path = tmp_path / "rows.jsonl"
     path.write_text("".join(json.dumps(r) + "\n" for r in rows))
     assert fixed_design_rows([path]) == [{"env": "hopper", "runs": 3, "rho": pytest.approx(-1.0)}]
+
+
+def test_coadaptation_swarm_summary_counts_boundary_coordinates_and_distances():
+    from benchmarks.coadaptation_swarm import summarize
+
+    def found(designs, values):
+        return [
+            {"seed": s, "design": d, "value": v, "wall_time_s": 1.0} for s, (d, v) in enumerate(zip(designs, values))
+        ]
+
+    run = {
+        "start_value": 0.5,
+        "found": {
+            "ecode": found([[1.0, -1.0], [1.0, 0.2]], [3.0, 1.0]),  # 3 of 4 coordinates on the box's edge
+            "pyswarms": found([[0.0, 0.0], [0.5, 0.2]], [2.0, 2.0]),
+        },
+    }
+    summary = summarize(run)
+    ecode, pyswarms = summary["swarms"]["ecode"], summary["swarms"]["pyswarms"]
+    assert ecode["value"] == (2.0, pytest.approx(1.0)) and pyswarms["value"] == (2.0, 0.0)
+    assert (ecode["on_boundary"], pyswarms["on_boundary"]) == (0.75, 0.0)
+    assert (ecode["spread"], pyswarms["spread"]) == (pytest.approx(1.2), 0.5)
+    assert summary["between"] == pytest.approx((1.0 + 0.5) / 2)  # seed 0: 1.0 apart; seed 1: 0.5

@@ -10,8 +10,9 @@ with pyswarms' ``GlobalBestPSO`` (700 particles, 250 iterations, ``w=0.9, c1=0.5
 the normalised box and positions clipped to it, where pyswarms starts velocities uniform in [0, 1) and wraps a
 position that leaves the box back in from the other side (its default ``bh_strategy="periodic"``).
 
-For each finished Coadaptation run (``--runs``, with ``policy.pt`` and ``trials.jsonl``) this loads the shared
-critic as the run ended, takes the start states of the design it trained last, as the scheduler does, and runs
+For each finished run with a shared UPN (``--runs``: a Coadaptation run, or any run with
+``policy_mode=shared``, with ``policy.pt`` and ``trials.jsonl``) this loads the shared critic as the run ended,
+takes the start states of the design it trained last, as Coadaptation's scheduler does, and runs
 both swarms on the same objective (the critic's value averaged over 32 start states, in the normalised box
 ``[-1, 1]^dim``) from ``--seeds`` seeds each. It reports the best value each found, how far apart the found
 designs are and how many of their coordinates lie on the box's boundary. Needs pyswarms
@@ -176,7 +177,7 @@ def to_markdown(runs: list[dict], seeds: int, command: str) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--runs", nargs="+", required=True, help="finished Coadaptation run dirs")
+    parser.add_argument("--runs", nargs="+", required=True, help="finished run dirs with a shared UPN")
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "coadaptation_swarm" / "walker2d"))
     args = parser.parse_args(argv)

@@ -387,7 +387,8 @@ def order_table(groups) -> list[str]:
         rank = lambda means: " > ".join(LABELS.get(s, s) for s in sorted(means, key=means.get, reverse=True))  # noqa: E731
         same = [s for s in ours if s in paper]
         agree = sorted(same, key=ours.get) == sorted(same, key=paper.get)
-        rows.append(f"| {env} | {rank(paper) or '–'} | {rank(ours)} | {'yes' if agree else 'no'} |")
+        verdict = ("yes" if agree else "no") if len(same) >= 2 else "–"  # under two shared methods, no order to test
+        rows.append(f"| {env} | {rank(paper) or '–'} | {rank(ours)} | {verdict} |")
     if not rows:
         return []
     return [

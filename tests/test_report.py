@@ -155,6 +155,19 @@ def test_report_tests_each_step_of_the_papers_order(tmp_path):
     assert "| acrobot | RandomSearch | HyperBand |" not in text
 
 
+def test_order_has_no_verdict_on_an_env_the_paper_has_no_numbers_for(tmp_path):
+    # the paper reports no final return on AntBroken, so there is no order of its to agree with
+    for scheduler, final in (("ecode", 2000.0), ("random_search", 800.0)):
+        run_dir = tmp_path / f"ant_broken_{scheduler}_seed0"
+        run_dir.mkdir()
+        summary = {"env": "ant_broken", "scheduler": scheduler, "seed": 0, "budget_steps": 1000}
+        (run_dir / "summary.json").write_text(
+            json.dumps({**summary, "final_return_mean": final, "wall_time_s": 1.0, "best_design": {}})
+        )
+    text = report(find_runs([tmp_path]))
+    assert "| ant_broken | – | ECoDe > RandomSearch | – |" in text
+
+
 def test_a_scheduler_run_on_one_env_only_leaves_a_dash_on_the_others(tmp_path):
     # a sweep in progress: HyperBand has finished on CartPole, not yet on Acrobot
     for env, scheduler, final in (

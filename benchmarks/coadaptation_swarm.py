@@ -22,10 +22,13 @@ designs are and how many of their coordinates lie on the box's boundary. Needs p
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import shlex
 import statistics
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -86,19 +89,40 @@ def ecode_swarm(objective: Objective, dim: int, seed: int) -> np.ndarray:
     )
 
 
+@contextlib.contextmanager
+def _no_pyswarms_log_file():
+    """pyswarms configures logging on import and on each optimiser, by default with a file ``report.log`` in the
+    working directory; its ``LOG_CFG`` variable names a logging config instead, here an empty one."""
+    saved = os.environ.get("LOG_CFG")
+    with tempfile.TemporaryDirectory() as folder:
+        config = Path(folder) / "logging.yaml"
+        config.write_text("version: 1\ndisable_existing_loggers: false\n")
+        os.environ["LOG_CFG"] = str(config)
+        try:
+            yield
+        finally:
+            if saved is None:
+                os.environ.pop("LOG_CFG", None)
+            else:
+                os.environ["LOG_CFG"] = saved
+
+
 def pyswarms_swarm(objective: Objective, dim: int, seed: int) -> np.ndarray:
     """pyswarms' ``GlobalBestPSO`` as Coadaptation calls it, on the normalised box (it draws from numpy's global
     generator, which is seeded here and put back after)."""
-    import pyswarms
-
     saved = np.random.get_state()
     np.random.seed(seed)
-    try:
+    with _no_pyswarms_log_file():
+        import pyswarms
+
         bounds = (-np.ones(dim), np.ones(dim))
-        optimizer = pyswarms.single.GlobalBestPSO(n_particles=PARTICLES, dimensions=dim, options=WEIGHTS, bounds=bounds)
-        _, position = optimizer.optimize(lambda x: -objective(x), iters=ITERATIONS, verbose=False)
-    finally:
-        np.random.set_state(saved)
+        try:
+            optimizer = pyswarms.single.GlobalBestPSO(
+                n_particles=PARTICLES, dimensions=dim, options=WEIGHTS, bounds=bounds
+            )
+            _, position = optimizer.optimize(lambda x: -objective(x), iters=ITERATIONS, verbose=False)
+        finally:
+            np.random.set_state(saved)
     return np.asarray(position, dtype=float)
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.util
 import json
 import os
 import shlex
@@ -39,7 +40,7 @@ from omegaconf import OmegaConf
 
 from benchmarks.throughput import ROOT
 from ecode.report import mean_se
-from ecode.rundata import read_trials
+from ecode.rundata import JOURNAL_FILE, read_trials
 from ecode.runner import build
 from ecode.schedulers import particle_swarm
 
@@ -64,15 +65,25 @@ def critic_objective(run_dir: Path) -> tuple[Objective, int, dict]:
     policy.critic.load_state_dict(weights["critic"])
     trials = read_trials(run_dir)
     start = tuple(trials[-1]["design"][name] for name in space.names)  # the design trained last
-    low, high = np.asarray(space.low), np.asarray(space.high)
 
     def objective(u: np.ndarray) -> np.ndarray:
-        designs = low + (np.clip(u, -1.0, 1.0) + 1.0) * 0.5 * (high - low)
-        return np.asarray(trainer.design_values(designs.tolist(), start), dtype=float)
+        designs = space.denormalize(np.clip(u, -1.0, 1.0)).tolist()
+        return np.asarray(trainer.design_values(designs, start), dtype=float)
 
     context = {"run": str(run_dir), "env": cfg.env.name, "trials": len(trials), "start_design": list(start)}
-    context["start_value"] = float(objective(((np.asarray(start) - low) / (high - low) * 2.0 - 1.0)[None])[0])
+    context["start_value"] = float(objective(space.normalize([start]).numpy())[0])
     return objective, space.dim, context
+
+
+def run_dir_problem(run_dir: Path) -> str | None:
+    """Why ``run_dir`` is not a finished run with a shared UPN, or None if it is."""
+    needed = [".hydra/config.yaml", JOURNAL_FILE, "policy.pt"]
+    missing = [name for name in needed if not (run_dir / name).exists()]
+    if missing:
+        return f"not a finished run dir (it lacks {', '.join(missing)})"
+    if "shared" not in torch.load(run_dir / "policy.pt", weights_only=False)["policies"]:
+        return "its policy.pt has no shared UPN (policy_mode=shared)"
+    return None
 
 
 def ecode_swarm(objective: Objective, dim: int, seed: int) -> np.ndarray:
@@ -205,6 +216,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "coadaptation_swarm" / "walker2d"))
     args = parser.parse_args(argv)
+    if importlib.util.find_spec("pyswarms") is None:
+        parser.error("pyswarms is not installed: pip install -e '.[bench]'")
+    for run in args.runs:
+        if (problem := run_dir_problem(Path(run))) is not None:
+            parser.error(f"--runs {run}: {problem}")
     torch.set_num_threads(1)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

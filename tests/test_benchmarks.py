@@ -264,3 +264,18 @@ def test_coadaptation_swarm_summary_counts_boundary_coordinates_and_distances():
     assert (ecode["on_boundary"], pyswarms["on_boundary"]) == (0.75, 0.0)
     assert (ecode["spread"], pyswarms["spread"]) == (pytest.approx(1.2), 0.5)
     assert summary["between"] == pytest.approx((1.0 + 0.5) / 2)  # seed 0: 1.0 apart; seed 1: 0.5
+
+
+def test_coadaptation_swarm_names_what_a_run_dir_lacks(tmp_path):
+    import torch
+
+    from benchmarks.coadaptation_swarm import run_dir_problem
+
+    assert "lacks .hydra/config.yaml, trials.jsonl, policy.pt" in run_dir_problem(tmp_path)
+    (tmp_path / ".hydra").mkdir()
+    (tmp_path / ".hydra" / "config.yaml").write_text("{}\n")
+    (tmp_path / "trials.jsonl").write_text("")
+    torch.save({"policies": {"config0": {}}}, tmp_path / "policy.pt")  # a per-design run
+    assert "no shared UPN" in run_dir_problem(tmp_path)
+    torch.save({"policies": {"shared": {}}}, tmp_path / "policy.pt")
+    assert run_dir_problem(tmp_path) is None

@@ -222,6 +222,13 @@ def _fmt(mean_and_se: tuple[float, float] | None, digits: int = 1) -> str:
     return f"{mean:.{digits}f} ± {se:.{digits}f}"
 
 
+def _fmt_values(values: Sequence[float], digits: int = 1) -> str:
+    """Mean ± standard error of ``values``; a single value stands alone, since one seed has no standard error."""
+    if len(values) == 1:
+        return f"{values[0]:.{digits}f}"
+    return _fmt(mean_se(values), digits)
+
+
 def _finals(runs: list[Run]) -> list[float]:
     return [r.summary["final_return_mean"] for r in runs if r.summary.get("final_return_mean") is not None]
 
@@ -341,7 +348,7 @@ def final_return_table(groups) -> list[str]:
             finals = [] if budget is None else _finals(groups[(env, scheduler, budget)])
             paper = PAPER_FINAL_RETURN.get(scheduler, {}).get(env)
             # a dash: no finished run of this scheduler on this env yet
-            cell = f"{_fmt(mean_se(finals))} (n={len(finals)}, {_budget(budget)})" if finals else "–"
+            cell = f"{_fmt_values(finals)} (n={len(finals)}, {_budget(budget)})" if finals else "–"
             cells.append(cell + (f"; paper {_fmt(paper)}" if paper else ""))
         lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
     return [*lines, ""]
@@ -361,8 +368,8 @@ def welch_table(groups) -> list[str]:
             p = welch_p_value(ours, theirs)
             better = statistics.fmean(ours) > statistics.fmean(theirs)
             rows.append(
-                f"| {env} | {LABELS.get(method, method)} | {LABELS.get(other, other)} | {_fmt(mean_se(ours))} | "
-                f"{_fmt(mean_se(theirs))} | {'yes' if better else 'no'} | {'–' if p is None else f'{p:.3g}'} |"
+                f"| {env} | {LABELS.get(method, method)} | {LABELS.get(other, other)} | {_fmt_values(ours)} | "
+                f"{_fmt_values(theirs)} | {'yes' if better else 'no'} | {'–' if p is None else f'{p:.3g}'} |"
             )
     if not rows:
         return []
@@ -480,7 +487,7 @@ def pole_length_table(groups) -> list[str]:
                 r.summary["best_design"]["pole_length"] for r in cartpole.get(("cartpole", scheduler, budget), [])
             ]
             paper = PAPER_POLE_LENGTH.get(scheduler, {}).get(budget)
-            cell = f"{_fmt(mean_se(lengths), 3)} (n={len(lengths)})" if lengths else "–"
+            cell = f"{_fmt_values(lengths, 3)} (n={len(lengths)})" if lengths else "–"
             cells.append(cell + (f"; paper {_fmt(paper, 2)}" if paper else ""))
         lines.append(f"| {LABELS.get(scheduler, scheduler)} | " + " | ".join(cells) + " |")
     return [*lines, ""]
@@ -502,7 +509,7 @@ def wall_time_table(groups) -> list[str]:
         paper = PAPER_HOURS.get(env) if scheduler == "ecode" else None
         lines.append(
             f"| {env} | {LABELS.get(scheduler, scheduler)} | {budget:,} | {len(group)} | "
-            f"{_fmt(mean_se(minutes))} | {'' if paper is None else f'{paper * 60:.0f} min'} |"
+            f"{_fmt_values(minutes)} | {'' if paper is None else f'{paper * 60:.0f} min'} |"
         )
     return [*lines, ""]
 
@@ -572,7 +579,7 @@ def headline_table(runs: list[Run]) -> list[str]:
 
     def cell(env: str, scheduler: str) -> str:
         finals = _main_finals(groups, env, scheduler)
-        return f"{_fmt(mean_se(finals))} ({len(finals)})" if finals else "not run yet"
+        return f"{_fmt_values(finals)} ({len(finals)})" if finals else "not run yet"
 
     lines = [
         "| env | ECoDe (ecode) | ECoDe (paper) | HyperBand (ecode) | RandomSearch (ecode) |",

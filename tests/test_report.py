@@ -185,6 +185,19 @@ def test_a_scheduler_run_on_one_env_only_leaves_a_dash_on_the_others(tmp_path):
     assert "300.0" in row and "–" in row
 
 
+def test_a_single_seed_reports_its_value_without_a_standard_error(tmp_path):
+    # one seed has no spread, so "± 0.0" would claim a certainty the data does not have
+    for seed, final in ((0, 852.0), (1, 900.0)):
+        env = "max_humanoid" if seed == 0 else "hopper"
+        run_dir = tmp_path / f"{env}_ecode_seed{seed}"
+        run_dir.mkdir()
+        summary = {"env": env, "scheduler": "ecode", "seed": seed, "budget_steps": 1000, "final_return_mean": final}
+        (run_dir / "summary.json").write_text(json.dumps({**summary, "wall_time_s": 60.0, "best_design": {}}))
+    text = report(find_runs([tmp_path]))
+    assert "852.0 (n=1, 1,000)" in text
+    assert "± 0.0" not in text
+
+
 def test_found_designs_give_each_parameters_median_ratio_and_range(tmp_path):
     designs = {
         "ecode": [(0.1, 1.9), (0.3, 1.0), (0.2, 2.0)],

@@ -20,6 +20,7 @@ nav:
       - Table 2: results/table2/index.md
       - Table 3: results/table3/index.md
       - Constrained design: results/constrained_design/index.md
+      - Scalability: results/scalability/index.md
       - A found design at work: results/showcase/index.md
       - How the baselines are built: results/baselines.md
       - Rerun plan: results/PLAN.md

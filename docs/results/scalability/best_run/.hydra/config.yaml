@@ -1,0 +1,59 @@
+env:
+  name: max_humanoid
+  budget_steps: 10200000
+  backend: batched
+  nthread: 1
+  robot: null
+  kwargs: {}
+scheduler:
+  name: ecode
+  policy_mode: shared
+  search:
+    _target_: ecode.schedulers.ECoDe
+    max_resource: 27
+    eta: 3
+    rounding: li
+ppo:
+  num_envs: 64
+  frames_per_batch: 2048
+  min_steps_per_env: null
+  epochs: 10
+  minibatch_size: 256
+  lr: 0.0003
+  gamma: 0.99
+  lmbda: 0.95
+  clip_epsilon: 0.2
+  entropy_coeff: 0.0
+  critic_coeff: 0.5
+  max_grad_norm: 0.5
+  hidden_sizes:
+  - 64
+  - 64
+  - 64
+  normalize_observations: true
+  init_scale: 1.0
+  independent_scale: true
+  distribution: tanh_normal
+  orthogonal_init: false
+  reward_scale: 0.1
+  score: train
+  score_episodes: 10
+  eval_episodes: 10
+  collector: auto
+  compile: auto
+  overlap: false
+  overlap_refresh: false
+  stagger: 0.0
+seed: 0
+budget:
+  total_steps: ${env.budget_steps}
+final_eval_episodes: 10
+final_policy: best
+concurrent_trials: true
+torch_threads: 1
+device: cpu
+progress: false
+logger: csv
+render: false
+resume: null
+checkpoint_interval_s: 60.0

@@ -4,6 +4,7 @@ Usage:
     python -m benchmarks.final_policy [--trials docs/results/table2/trials.jsonl.gz] [--envs hopper walker2d]
                                        [--runs RUN_DIR ...] [--episodes 50]
                                        [--out benchmarks/results/final_policy/ecode]
+    python -m benchmarks.final_policy --pool RESULT.json ... [--out benchmarks/results/final_policy/pooled]
 
 A run keeps three policies for its best design: the policy as it was when the best trial ended (``best``), as
 it was when the best design's last trial ended (``latest``) and at the end of the search (``last``). Under
@@ -14,7 +15,8 @@ iterations that came after the best trial. With ``--runs`` (finished run dirs) i
 plays its best design under each policy the run kept, for ``--episodes`` deterministic episodes from the same
 start states, with the paired two-sided p-value of ``latest`` against ``best`` over the runs that have both.
 ``best`` and ``latest`` come from the run's checkpoint; a checkpoint from before ecode kept ``latest`` has it
-only as ``best_policy.pt`` of a run evaluated under ``final_policy=latest``.
+only as ``best_policy.pt`` of a run evaluated under ``final_policy=latest``. ``--pool`` reads earlier results'
+``.json`` files and compares ``latest`` with ``best`` over all their runs where the two differ.
 """
 
 from __future__ import annotations
@@ -174,6 +176,45 @@ def played_markdown(rows: list[dict], episodes: int) -> list[str]:
     return lines
 
 
+def pooled_rows(paths: list[Path]) -> list[dict]:
+    """The played runs of earlier results (``--out``'s ``.json``) that kept both ``best`` and ``latest``."""
+    rows = []
+    for path in paths:
+        for row in json.loads(path.read_text())["played"]:
+            if {"best", "latest"} <= row["played"].keys():
+                rows.append({"env": row["env"], "seed": row["seed"], **row["played"]})
+    return rows
+
+
+def pooled_markdown(rows: list[dict]) -> list[str]:
+    """``latest`` against ``best`` over the pooled runs where the two are different policies."""
+    differ = [r for r in rows if r["latest"] != r["best"]]
+    differences = [r["latest"] - r["best"] for r in differ]
+    envs = ", ".join(sorted({r["env"] for r in rows}))
+    lines = [
+        f"Pooled over {envs}: {len(rows)} runs kept both policies; on {len(rows) - len(differ)} they are the same "
+        "policy (the best trial was the best design's last), so the comparison is over the others.",
+        "",
+        "| runs where they differ | `latest` higher | mean `latest` - `best` | paired t-test p | Wilcoxon p |",
+        "|---|---|---|---|---|",
+    ]
+    if len(differ) < 2:
+        return [*lines, f"| {len(differ)} | – | – | – | – |"]
+    from scipy import stats
+
+    wilcoxon = float(stats.wilcoxon(differences).pvalue)
+    lines.append(
+        f"| {len(differ)} | {sum(d > 0 for d in differences)} of {len(differ)} | "
+        f"{statistics.fmean(differences):.1f} | "
+        f"{_p3(paired_p_value([r['latest'] for r in differ], [r['best'] for r in differ]))} | {_p3(wilcoxon)} |"
+    )
+    return lines
+
+
+def _p3(value: float | None) -> str:
+    return "–" if value is None else f"{value:.3f}"
+
+
 def to_markdown(trials: list[dict], played: list[dict], episodes: int, command: str) -> str:
     lines = [
         "# The best trial's policy, the best design's latest and the final one",
@@ -188,6 +229,23 @@ def to_markdown(trials: list[dict], played: list[dict], episodes: int, command: 
     return "\n".join(lines)
 
 
+def pool(parser: argparse.ArgumentParser, paths: list[Path], out: str | None, argv: list[str] | None) -> None:
+    """``--pool``: the paired comparison over earlier results' runs, written to ``out``.md if given."""
+    for path in paths:
+        if not path.is_file():
+            parser.error(f"--pool {path}: no such file")
+    command = "python -m benchmarks.final_policy " + " ".join(sys.argv[1:] if argv is None else argv)
+    lines = ["# `latest` against `best`, pooled over envs", "", f"Produced by `{command}`.", ""]
+    try:
+        rows = pooled_rows(paths)
+    except (json.JSONDecodeError, KeyError, TypeError) as error:
+        parser.error(f"--pool: not a results .json of this benchmark ({type(error).__name__}: {error})")
+    text = "\n".join([*lines, *pooled_markdown(rows), ""])
+    print(text)
+    if out:
+        Path(out).with_suffix(".md").write_text(text)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--trials", type=Path, help="a table's trials.jsonl.gz")
@@ -196,9 +254,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=12345, help="seed of the start states")
     parser.add_argument("--out", help="path stem for .md and .json (default: print only)")
+    parser.add_argument("--pool", nargs="+", type=Path, help="earlier results' .json files to pool, alone")
     args = parser.parse_args(argv)
+    if args.pool:
+        pool(parser, args.pool, args.out, argv)
+        return
     if args.trials is None and not args.runs:
-        parser.error("give --trials, --runs or both")
+        parser.error("give --trials, --runs, both, or --pool")
     if args.episodes < 1:
         parser.error(f"--episodes must be at least 1, got {args.episodes}")
     torch.set_num_threads(1)

@@ -279,3 +279,22 @@ def test_coadaptation_swarm_names_what_a_run_dir_lacks(tmp_path):
     assert "no shared UPN" in run_dir_problem(tmp_path)
     torch.save({"policies": {"shared": {}}}, tmp_path / "policy.pt")
     assert run_dir_problem(tmp_path) is None
+
+
+def test_final_policy_pools_only_the_runs_whose_two_policies_differ(tmp_path):
+    from benchmarks.final_policy import pooled_markdown, pooled_rows
+
+    played = [
+        {"env": "ant", "seed": 0, "played": {"best": 10.0, "latest": 10.0, "last": 12.0}},  # the same policy
+        {"env": "ant", "seed": 1, "played": {"best": 10.0, "latest": 14.0}},
+        {"env": "ant", "seed": 2, "played": {"best": 20.0}},  # no latest kept
+    ]
+    (tmp_path / "ant.json").write_text(json.dumps({"played": played}))
+    (tmp_path / "walker2d.json").write_text(
+        json.dumps({"played": [{"env": "walker2d", "seed": 0, "played": {"best": 30.0, "latest": 28.0}}]})
+    )
+    rows = pooled_rows([tmp_path / "ant.json", tmp_path / "walker2d.json"])
+    assert [(r["env"], r["seed"]) for r in rows] == [("ant", 0), ("ant", 1), ("walker2d", 0)]
+    text = "\n".join(pooled_markdown(rows))
+    assert "3 runs kept both policies; on 1 they are the same" in text
+    assert "| 2 | 1 of 2 | 1.0 |" in text  # differences +4 and -2

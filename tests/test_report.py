@@ -187,8 +187,7 @@ def test_a_scheduler_run_on_one_env_only_leaves_a_dash_on_the_others(tmp_path):
 
 def test_a_single_seed_reports_its_value_without_a_standard_error(tmp_path):
     # one seed has no spread, so "± 0.0" would claim a certainty the data does not have
-    for seed, final in ((0, 852.0), (1, 900.0)):
-        env = "max_humanoid" if seed == 0 else "hopper"
+    for env, seed, final in (("max_humanoid", 0, 852.0), ("hopper", 1, 900.0)):
         run_dir = tmp_path / f"{env}_ecode_seed{seed}"
         run_dir.mkdir()
         summary = {"env": env, "scheduler": "ecode", "seed": seed, "budget_steps": 1000, "final_return_mean": final}

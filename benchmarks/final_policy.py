@@ -4,7 +4,7 @@ Usage:
     python -m benchmarks.final_policy [--trials docs/results/table2/trials.jsonl.gz] [--envs hopper walker2d]
                                        [--runs RUN_DIR ...] [--episodes 50]
                                        [--out benchmarks/results/final_policy/ecode]
-    python -m benchmarks.final_policy --pool RESULT.json ... [--out benchmarks/results/final_policy/pooled]
+    python -m benchmarks.final_policy --pool RESULT.json|runs.jsonl ... [--out benchmarks/results/final_policy/pooled]
 
 A run keeps three policies for its best design: the policy as it was when the best trial ended (``best``), as
 it was when the best design's last trial ended (``latest``) and at the end of the search (``last``). Under
@@ -16,7 +16,8 @@ plays its best design under each policy the run kept, for ``--episodes`` determi
 start states, with the paired two-sided p-value of ``latest`` against ``best`` over the runs that have both.
 ``best`` and ``latest`` come from the run's checkpoint; a checkpoint from before ecode kept ``latest`` has it
 only as ``best_policy.pt`` of a run evaluated under ``final_policy=latest``. ``--pool`` reads earlier results'
-``.json`` files and compares ``latest`` with ``best`` over all their runs where the two differ.
+``.json`` files and tables' ``runs.jsonl`` (where each run records its final returns under both policies) and
+compares ``latest`` with ``best`` over all their runs where the two differ, in all and env by env.
 """
 
 from __future__ import annotations
@@ -60,6 +61,7 @@ def trial_row(key: tuple, trials: list[dict]) -> dict:
     total = max(t["ppo_iterations"][1] for t in trials)
     return {
         "env": key[0],
+        "scheduler": key[1],
         "seed": key[2],
         "best": {k: best[k] for k in ("trial_id", "bracket", "rung", "score", "ppo_iterations")},
         "last": {k: last[k] for k in ("trial_id", "bracket", "rung", "score", "ppo_iterations")},
@@ -176,38 +178,79 @@ def played_markdown(rows: list[dict], episodes: int) -> list[str]:
     return lines
 
 
-def pooled_rows(paths: list[Path]) -> list[dict]:
-    """The played runs of earlier results (``--out``'s ``.json``) that kept both ``best`` and ``latest``."""
+def _scheduler_of(row: dict) -> str | None:
+    """The scheduler of an earlier result's played run, from its run dir's name (``<env>_<scheduler>_seed<N>``)."""
+    if "scheduler" in row:
+        return row["scheduler"]
+    name = Path(row.get("run", "")).name.split(",")[0]
+    prefix, suffix = f"{row['env']}_", f"_seed{row['seed']}"
+    return name[len(prefix) : -len(suffix)] if name.startswith(prefix) and name.endswith(suffix) else None
+
+
+def recorded_rows(path: Path) -> list[dict]:
+    """The runs of a table's ``runs.jsonl`` that recorded their final returns under both ``best`` and ``latest``
+    (``final_returns_by_policy``, from the same start states)."""
     rows = []
-    for path in paths:
-        for row in json.loads(path.read_text())["played"]:
-            if {"best", "latest"} <= row["played"].keys():
-                rows.append({"env": row["env"], "seed": row["seed"], **row["played"]})
+    for line in path.read_text().splitlines():
+        summary = json.loads(line)
+        by_policy = summary.get("final_returns_by_policy") or {}
+        if {"best", "latest"} <= by_policy.keys():
+            rows.append(
+                {
+                    "env": summary["env"],
+                    "scheduler": summary["scheduler"],
+                    "seed": summary["seed"],
+                    "best": statistics.fmean(by_policy["best"]),
+                    "latest": statistics.fmean(by_policy["latest"]),
+                }
+            )
     return rows
 
 
-def pooled_markdown(rows: list[dict]) -> list[str]:
-    """``latest`` against ``best`` over the pooled runs where the two are different policies."""
-    differ = [r for r in rows if r["latest"] != r["best"]]
+def pooled_rows(paths: list[Path]) -> list[dict]:
+    """The runs that kept both ``best`` and ``latest``: played ones of earlier results (``--out``'s ``.json``)
+    and recorded ones of tables' ``runs.jsonl``. A run in both counts once, with its recorded returns."""
+    recorded = [row for path in paths if path.suffix == ".jsonl" for row in recorded_rows(path)]
+    seen = {(r["env"], r["scheduler"], r["seed"]) for r in recorded}
+    played = []
+    for path in (p for p in paths if p.suffix != ".jsonl"):
+        for row in json.loads(path.read_text())["played"]:
+            key = (row["env"], _scheduler_of(row), row["seed"])
+            if {"best", "latest"} <= row["played"].keys() and key not in seen:
+                played.append({"env": row["env"], "scheduler": key[1], "seed": row["seed"], **row["played"]})
+    return played + recorded
+
+
+def _pooled_line(label: str, differ: list[dict]) -> str:
+    """One row of ``pooled_markdown``'s table: ``latest`` against ``best`` over the runs in ``differ``."""
     differences = [r["latest"] - r["best"] for r in differ]
-    envs = ", ".join(sorted({r["env"] for r in rows}))
-    lines = [
-        f"Pooled over {envs}: {len(rows)} runs kept both policies; on {len(rows) - len(differ)} they are the same "
-        "policy (the best trial was the best design's last), so the comparison is over the others.",
-        "",
-        "| runs where they differ | `latest` higher | mean `latest` - `best` | paired t-test p | Wilcoxon p |",
-        "|---|---|---|---|---|",
-    ]
     if len(differ) < 2:
-        return [*lines, f"| {len(differ)} | – | – | – | – |"]
+        return f"| {label} | {len(differ)} | – | – | – | – |"
     from scipy import stats
 
     wilcoxon = float(stats.wilcoxon(differences).pvalue)
-    lines.append(
-        f"| {len(differ)} | {sum(d > 0 for d in differences)} of {len(differ)} | "
+    return (
+        f"| {label} | {len(differ)} | {sum(d > 0 for d in differences)} of {len(differ)} | "
         f"{statistics.fmean(differences):.1f} | "
         f"{_p3(paired_p_value([r['latest'] for r in differ], [r['best'] for r in differ]))} | {_p3(wilcoxon)} |"
     )
+
+
+def pooled_markdown(rows: list[dict]) -> list[str]:
+    """``latest`` against ``best`` over the pooled runs where the two are different policies, in all and by env."""
+    differ = [r for r in rows if r["latest"] != r["best"]]
+    envs = sorted({r["env"] for r in rows})
+    lines = [
+        f"Pooled over {', '.join(envs)}: {len(rows)} runs kept both policies; on {len(rows) - len(differ)} they "
+        "play the same returns (mostly the same policy: the best trial was the best design's last), so the "
+        "comparison is over the others.",
+        "",
+        "| envs | runs where they differ | `latest` higher | mean `latest` - `best` | paired t-test p | Wilcoxon p |",
+        "|---|---|---|---|---|---|",
+        _pooled_line("all", differ),
+    ]
+    if len(envs) > 1:
+        lines += [_pooled_line(env, [r for r in differ if r["env"] == env]) for env in envs]
     return lines
 
 
@@ -239,7 +282,9 @@ def pool(parser: argparse.ArgumentParser, paths: list[Path], out: str | None, ar
     try:
         rows = pooled_rows(paths)
     except (json.JSONDecodeError, KeyError, TypeError) as error:
-        parser.error(f"--pool: not a results .json of this benchmark ({type(error).__name__}: {error})")
+        parser.error(
+            f"--pool: not a results .json of this benchmark nor a runs.jsonl ({type(error).__name__}: {error})"
+        )
     text = "\n".join([*lines, *pooled_markdown(rows), ""])
     print(text)
     if out:
@@ -254,7 +299,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=12345, help="seed of the start states")
     parser.add_argument("--out", help="path stem for .md and .json (default: print only)")
-    parser.add_argument("--pool", nargs="+", type=Path, help="earlier results' .json files to pool, alone")
+    parser.add_argument(
+        "--pool", nargs="+", type=Path, help="earlier results' .json files and tables' runs.jsonl to pool, alone"
+    )
     args = parser.parse_args(argv)
     if args.pool:
         pool(parser, args.pool, args.out, argv)

@@ -5,7 +5,8 @@ trainer, tells the scheduler the score and journals every trial, then evaluates
 the best design and writes the run's results:
 
 * ``trials.jsonl`` — one line per trial (bracket, rung, design, steps, score, wall time);
-* ``summary.json`` — the run's outcome (best design, final return, budget used);
+* ``summary.json`` — the run's outcome (best design, final return, budget used; the final returns under
+  both ``best`` and ``latest`` as ``final_returns_by_policy``);
 * ``best_design.json`` — the best design, name -> value in its own units;
 * ``best_design.xml`` — for MuJoCo robots, the best design's compiled model (MJCF);
 * ``policy.pt`` — the final policy bank (trainer state);
@@ -355,6 +356,44 @@ def final_evaluation(cfg: DictConfig, scheduler, trainer, state: SearchState) ->
     return final, None
 
 
+#: the two kept policies whose final returns every run records side by side (``final_returns_by_policy``)
+COMPARED_POLICIES = ("best", "latest")
+
+
+def _same_weights(a: dict, b: dict) -> bool:
+    return a is b or all(
+        a[part].keys() == b[part].keys() and all(torch.equal(a[part][k], b[part][k]) for k in a[part])
+        for part in ("actor", "critic")
+    )
+
+
+def final_returns_by_policy(cfg: DictConfig, scheduler, trainer, state: SearchState, final: list[float]) -> dict:
+    """The best design's final returns under ``best`` and under ``latest``, from the same start states, so that
+    the committed runs can show which ``final_policy`` plays better; ``final`` is the evaluation already made
+    under ``cfg.final_policy``. Empty where the run kept only one of the two, or its design could not be simulated
+    (the final evaluation failed and no other is tried)."""
+    kept = {"best": state.best_weights, "latest": state.latest_weights}
+    if not final or any(weights is None for weights in kept.values()):
+        return {}
+    compared = {cfg.final_policy: final} if cfg.final_policy in kept else {}  # final_policy=last: play both
+    same = _same_weights(kept["best"], kept["latest"])  # the best trial was the best design's last
+    best_trial, _ = scheduler.best()
+    for name in COMPARED_POLICIES:
+        if name in compared:
+            continue
+        if same and compared:
+            compared[name] = next(iter(compared.values()))
+            continue
+        compared[name] = trainer.evaluate(
+            best_trial.design,
+            int(cfg.final_eval_episodes),
+            key=best_trial.config_id,
+            weights=kept[name],
+            same_starts=True,
+        )
+    return {name: compared[name] for name in COMPARED_POLICIES}
+
+
 def run_summary(
     cfg: DictConfig,
     space,
@@ -538,6 +577,7 @@ def run(cfg: DictConfig, run_dir: str | Path, settings: str = "") -> dict:
     trainer.close()  # ppo.overlap's collector process (the final evaluation runs here)
     final, final_error = final_evaluation(cfg, scheduler, trainer, state)
     summary = run_summary(cfg, space, scheduler, state, final, final_error, spu, time.perf_counter() - start)
+    summary["final_returns_by_policy"] = final_returns_by_policy(cfg, scheduler, trainer, state, final)
     summary["settings"] = state.settings  # a resumed run keeps the settings it started with
     write_results(run_dir, cfg, summary, scheduler, trainer, state)
     if cfg.get("render"):

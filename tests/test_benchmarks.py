@@ -296,5 +296,38 @@ def test_final_policy_pools_only_the_runs_whose_two_policies_differ(tmp_path):
     rows = pooled_rows([tmp_path / "ant.json", tmp_path / "walker2d.json"])
     assert [(r["env"], r["seed"]) for r in rows] == [("ant", 0), ("ant", 1), ("walker2d", 0)]
     text = "\n".join(pooled_markdown(rows))
-    assert "3 runs kept both policies; on 1 they are the same" in text
-    assert "| 2 | 1 of 2 | 1.0 |" in text  # differences +4 and -2
+    assert "3 runs kept both policies; on 1 they play the same returns" in text
+    assert "| all | 2 | 1 of 2 | 1.0 |" in text  # differences +4 and -2
+
+
+def test_final_policy_pools_the_returns_runs_recorded_under_both_policies(tmp_path):
+    from benchmarks.final_policy import pooled_markdown, pooled_rows
+
+    def summary(env, scheduler, seed, best, latest):
+        by_policy = {"best": best, "latest": latest} if best else {}
+        return {"env": env, "scheduler": scheduler, "seed": seed, "final_returns_by_policy": by_policy}
+
+    runs = [
+        summary("ant", "hyperband", 0, [10.0, 12.0], [15.0, 17.0]),  # +5
+        summary("ant", "ecode", 1, [8.0], [8.0]),  # the same returns
+        summary("ant", "ecode", 2, None, None),  # recorded before runs kept both
+        summary("humanoid", "ecode", 0, [30.0], [27.0]),  # -3
+    ]
+    (tmp_path / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in runs))
+    played = [  # ant ecode seed 1 was also played from its run dir: it counts once, as recorded
+        {"env": "ant", "seed": 1, "run": "runs/paper/table2/ant_ecode_seed1", "played": {"best": 1.0, "latest": 9.0}},
+        {"env": "ant", "seed": 3, "run": "runs/paper/table2/ant_ecode_seed3", "played": {"best": 1.0, "latest": 3.0}},
+    ]
+    (tmp_path / "ant.json").write_text(json.dumps({"played": played}))
+    rows = pooled_rows([tmp_path / "ant.json", tmp_path / "runs.jsonl"])
+    assert sorted((r["env"], r["scheduler"], r["seed"]) for r in rows) == [
+        ("ant", "ecode", 1),
+        ("ant", "ecode", 3),
+        ("ant", "hyperband", 0),
+        ("humanoid", "ecode", 0),
+    ]
+    lines = pooled_markdown(rows)
+    assert "4 runs kept both policies; on 1 they play the same returns" in lines[0]
+    assert "| all | 3 | 2 of 3 | 1.3 |" in "\n".join(lines)  # +5, +2, -3
+    assert any(line.startswith("| ant | 2 | 2 of 2 | 3.5 |") for line in lines)
+    assert any(line.startswith("| humanoid | 1 | – |") for line in lines)

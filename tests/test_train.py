@@ -54,6 +54,8 @@ def test_cli_run_writes_summary_and_journal(tmp_path, scheduler, policy_mode, n_
     assert max(t["score"] for t in trials) == summary["best_score"]
     assert (tmp_path / "policy.pt").exists()
     assert summary["final_policy"] == "best" and set(torch.load(tmp_path / "best_policy.pt")) == {"actor", "critic"}
+    by_policy = summary["final_returns_by_policy"]
+    assert set(by_policy) == {"best", "latest"} and by_policy["best"] == summary["final_returns"]
     assert json.loads((tmp_path / "best_design.json").read_text()) == summary["best_design"]
     # per-trial and per-PPO-iteration metrics through TorchRL's CSV logger
     logged = {f"{p.parent.name}/{p.stem}" for p in (tmp_path / "logs").rglob("*.csv")}
@@ -77,6 +79,23 @@ def test_latest_final_policy_is_the_best_designs_policy_after_all_its_trials(tmp
     final = torch.load(tmp_path / "policy.pt", weights_only=False)["policies"][best["config_id"]]["actor"]
     assert summary["final_policy"] == final_policy and kept.keys() == final.keys()
     assert all(torch.equal(kept[name], final[name]) for name in kept) == kept_is_final
+
+
+@pytest.mark.slow
+def test_every_final_policy_records_the_same_best_and_latest_returns(tmp_path):
+    # seed 6's best design trains again after its best trial (see above), so `best` and `latest` differ; each
+    # run plays both from its final evaluation's start states, whichever policy its final return uses
+    recorded = {}
+    for final_policy in ("best", "latest", "last"):
+        run_dir = tmp_path / final_policy
+        out = cli("scheduler=hyperband", "seed=6", f"final_policy={final_policy}", f"hydra.run.dir={run_dir}", *TINY)
+        assert out.returncode == 0, out.stderr
+        summary = json.loads((run_dir / "summary.json").read_text())
+        recorded[final_policy] = summary["final_returns_by_policy"]
+        assert set(recorded[final_policy]) == {"best", "latest"}
+        if final_policy != "last":
+            assert recorded[final_policy][final_policy] == summary["final_returns"]
+    assert recorded["best"] == recorded["latest"] == recorded["last"]
 
 
 @pytest.mark.slow

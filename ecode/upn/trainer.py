@@ -194,16 +194,18 @@ class PPOTrainer:
         """``env_fn``'s ``device`` argument: none on the CPU, so that any env factory works there."""
         return {} if self.device.type == "cpu" else {"device": self.device}
 
-    def _env_kwargs(self, design, num_envs: int) -> dict:
-        """``env_fn``'s arguments for a new trial's env (each trial's envs get their own seed)."""
-        self.trials_run += 1
+    def _env_kwargs(self, design, num_envs: int, same_starts: bool = False) -> dict:
+        """``env_fn``'s arguments for a new trial's env (each trial's envs get their own seed; with
+        ``same_starts``, the seed of the env made last, so that its episodes start from the same states)."""
+        if not same_starts:
+            self.trials_run += 1
         seed = self.seed * 1_000_003 + self.trials_run
         return {"design": design, "num_envs": num_envs, "seed": seed, **self._device_kwargs()}
 
-    def make_env(self, design, num_envs: int, transforms: bool = True) -> TransformedEnv:
+    def make_env(self, design, num_envs: int, transforms: bool = True, same_starts: bool = False) -> TransformedEnv:
         """A new env for a trial; ``transforms`` adds the return sum and reward scaling
-        (the fast collector does both itself)."""
-        env = self.env_fn(**self._env_kwargs(design, num_envs))
+        (the fast collector does both itself); ``same_starts`` seeds it as the env made last was."""
+        env = self.env_fn(**self._env_kwargs(design, num_envs, same_starts))
         return self._add_transforms(env) if transforms else env
 
     def _collector_process(self) -> CollectorProcess:
@@ -615,12 +617,18 @@ class PPOTrainer:
         return copy.deepcopy({"actor": policy.actor.state_dict(), "critic": policy.critic.state_dict()})
 
     def evaluate(
-        self, design: Sequence[float], episodes: int = 10, key: Hashable | None = None, weights: dict | None = None
+        self,
+        design: Sequence[float],
+        episodes: int = 10,
+        key: Hashable | None = None,
+        weights: dict | None = None,
+        same_starts: bool = False,
     ) -> list[float]:
         """Returns of ``episodes`` deterministic (mode-action) episodes of ``design``.
 
         With ``weights`` (from :meth:`weights`) the policy acts with those for the
-        evaluation, and gets its own back afterwards.
+        evaluation, and gets its own back afterwards. With ``same_starts`` the episodes
+        start from the states of the previous evaluation's, for a paired comparison of two policies.
         """
         policy = self.policy(design, key)
         own = self.weights(design, key) if weights is not None else None
@@ -628,7 +636,7 @@ class PPOTrainer:
             if weights is not None:
                 policy.actor.load_state_dict(weights["actor"])
                 policy.critic.load_state_dict(weights["critic"])
-            returns, _ = self._evaluate(policy, design, episodes)
+            returns, _ = self._evaluate(policy, design, episodes, same_starts)
         finally:
             if own is not None:
                 policy.actor.load_state_dict(own["actor"])
@@ -636,9 +644,9 @@ class PPOTrainer:
         return returns
 
     @torch.no_grad()
-    def _evaluate(self, policy: PPOPolicy, design, episodes: int) -> tuple[list[float], int]:
+    def _evaluate(self, policy: PPOPolicy, design, episodes: int, same_starts: bool = False) -> tuple[list[float], int]:
         """Run one episode in each of ``episodes`` envs; returns (returns, steps used)."""
-        env = self.make_env(design, episodes)
+        env = self.make_env(design, episodes, same_starts=same_starts)
         box = action_box(env.action_spec) if samples_leave_box(policy.actor) else None
         td = env.reset()
         total = torch.zeros(episodes, device=env.device)

@@ -217,6 +217,21 @@ def test_evaluate_with_earlier_weights_then_gives_the_policy_its_own_back():
     assert with_earlier == other.evaluate((0.5,), episodes=3)
 
 
+def test_evaluate_with_same_starts_replays_the_previous_evaluations_start_states():
+    t = trainer()
+    t.train((0.5,), steps=1000)
+    earlier = t.weights((0.5,))
+    t.train((0.5,), steps=2000)
+    first = t.evaluate((0.5,), episodes=4)
+    assert t.evaluate((0.5,), episodes=4, same_starts=True) == first
+    with_earlier = t.evaluate((0.5,), episodes=4, weights=earlier, same_starts=True)
+    other = trainer()
+    other.policy((0.5,)).actor.load_state_dict(earlier["actor"])
+    other.policy((0.5,)).critic.load_state_dict(earlier["critic"])
+    other.trials_run = t.trials_run - 1  # the seed of t's first evaluation above
+    assert with_earlier == other.evaluate((0.5,), episodes=4)
+
+
 def test_compiled_minibatch_steps_learn_what_eager_ones_do():
     """ppo.compile=true: the same update through torch.compile, equal up to float rounding."""
     eager, compiled = trainer(), trainer(compile=True)

@@ -44,7 +44,7 @@ ppo:
   overlap: false
   overlap_refresh: false
   stagger: 0.0
-seed: 0
+seed: 1
 budget:
   total_steps: ${env.budget_steps}
 final_eval_episodes: 10

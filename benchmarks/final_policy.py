@@ -5,6 +5,8 @@ Usage:
                                        [--runs RUN_DIR ...] [--episodes 50]
                                        [--out benchmarks/results/final_policy/ecode]
     python -m benchmarks.final_policy --pool RESULT.json|runs.jsonl ... [--out benchmarks/results/final_policy/pooled]
+    python -m benchmarks.final_policy --retrained docs/results/table2 ... [--envs hopper walker2d]
+                                       [--out benchmarks/results/final_policy/retrained]
 
 A run keeps three policies for its best design: the policy as it was when the best trial ended (``best``), as
 it was when the best design's last trial ended (``latest``) and at the end of the search (``last``). Under
@@ -18,6 +20,9 @@ start states, with the paired two-sided p-value of ``latest`` against ``best`` o
 only as ``best_policy.pt`` of a run evaluated under ``final_policy=latest``. ``--pool`` reads earlier results'
 ``.json`` files and tables' ``runs.jsonl`` (where each run records its final returns under both policies) and
 compares ``latest`` with ``best`` over all their runs where the two differ, in all and env by env.
+``--retrained`` reads tables' collected runs and counts, per env and scheduler, the runs whose best design
+trained again after its best trial: only their final return depends on ``final_policy``, and of those only the
+runs that recorded both returns can switch without training again.
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ from benchmarks.eval_modes import MODES, last_weights, play
 from ecode.checkpoint import load_checkpoint
 from ecode.render import load_best_policy
 from ecode.report import mean_se
-from ecode.rundata import read_trials
+from ecode.rundata import load_data, read_trials
 
 #: schedulers whose trials all train one shared UPN
 SHARED_SCHEDULERS = ("ecode",)
@@ -224,16 +229,17 @@ def pooled_rows(paths: list[Path]) -> list[dict]:
 def _pooled_line(label: str, differ: list[dict]) -> str:
     """One row of ``pooled_markdown``'s table: ``latest`` against ``best`` over the runs in ``differ``."""
     differences = [r["latest"] - r["best"] for r in differ]
-    if len(differ) < 2:
-        return f"| {label} | {len(differ)} | – | – | – | – |"
+    if not differ:
+        return f"| {label} | 0 | – | – | – | – |"
+    counts = f"| {label} | {len(differ)} | {sum(d > 0 for d in differences)} of {len(differ)} | "
+    mean = f"{statistics.fmean(differences):.1f}"
+    if len(differ) < 2:  # one pair has no spread, so neither test applies
+        return f"{counts}{mean} | – | – |"
     from scipy import stats
 
     wilcoxon = float(stats.wilcoxon(differences).pvalue)
-    return (
-        f"| {label} | {len(differ)} | {sum(d > 0 for d in differences)} of {len(differ)} | "
-        f"{statistics.fmean(differences):.1f} | "
-        f"{_p3(paired_p_value([r['latest'] for r in differ], [r['best'] for r in differ]))} | {_p3(wilcoxon)} |"
-    )
+    paired = paired_p_value([r["latest"] for r in differ], [r["best"] for r in differ])
+    return f"{counts}{mean} | {_p3(paired)} | {_p3(wilcoxon)} |"
 
 
 def pooled_markdown(rows: list[dict]) -> list[str]:
@@ -258,6 +264,41 @@ def _p3(value: float | None) -> str:
     return "–" if value is None else f"{value:.3f}"
 
 
+def retrained_rows(folders: list[Path], envs: list[str] | None = None) -> list[dict]:
+    """Per env (of ``envs``; all, if None) and scheduler of the tables collected in ``folders``: how many runs
+    there are, and how many of those had their best design train again after its best trial, with and without
+    both returns recorded."""
+    counts: dict[tuple, dict[str, int]] = {}
+    for folder in folders:
+        for summary, trials in load_data(folder):
+            if envs is not None and summary["env"] not in envs:
+                continue
+            row = counts.setdefault((summary["env"], summary["scheduler"]), {"runs": 0, "recorded": 0, "not": 0})
+            row["runs"] += 1
+            best = next((t for t in trials if t["trial_id"] == summary.get("best_trial")), None)
+            if best is None or not any(
+                t["config_id"] == best["config_id"] and t["trial_id"] > best["trial_id"] for t in trials
+            ):
+                continue
+            row["recorded" if summary.get("final_returns_by_policy") else "not"] += 1
+    return [{"env": env, "scheduler": scheduler, **row} for (env, scheduler), row in sorted(counts.items())]
+
+
+def retrained_markdown(rows: list[dict]) -> list[str]:
+    """``retrained_rows`` as a table, with the total that a switch of ``final_policy`` would rerun."""
+    lines = [
+        "Runs whose best design trained again after its best trial: their final return depends on "
+        "`final_policy`. Those that recorded their final returns under both policies switch without training "
+        "again; the others rerun.",
+        "",
+        "| env | scheduler | runs | trained again, both recorded | trained again, rerun to switch |",
+        "|---|---|---|---|---|",
+    ]
+    lines += [f"| {r['env']} | {r['scheduler']} | {r['runs']} | {r['recorded']} | {r['not']} |" for r in rows]
+    total = sum(r["not"] for r in rows)
+    return [*lines, "", f"In all, {total} of {sum(r['runs'] for r in rows)} runs rerun to switch."]
+
+
 def to_markdown(trials: list[dict], played: list[dict], episodes: int, command: str) -> str:
     lines = [
         "# The best trial's policy, the best design's latest and the final one",
@@ -270,6 +311,25 @@ def to_markdown(trials: list[dict], played: list[dict], episodes: int, command: 
     if played:
         lines += [*played_markdown(played, episodes), ""]
     return "\n".join(lines)
+
+
+def retrained(
+    parser: argparse.ArgumentParser,
+    folders: list[Path],
+    envs: list[str] | None,
+    out: str | None,
+    argv: list[str] | None,
+) -> None:
+    """``--retrained``: the count of runs a ``final_policy`` switch changes, written to ``out``.md if given."""
+    for folder in folders:
+        if not (folder / "runs.jsonl").is_file():
+            parser.error(f"--retrained {folder}: no runs.jsonl there (give a table's folder, e.g. docs/results/table2)")
+    command = "python -m benchmarks.final_policy " + " ".join(sys.argv[1:] if argv is None else argv)
+    lines = ["# The runs a switch of `final_policy` changes", "", f"Produced by `{command}`.", ""]
+    text = "\n".join([*lines, *retrained_markdown(retrained_rows(folders, envs)), ""])
+    print(text)
+    if out:
+        Path(out).with_suffix(".md").write_text(text)
 
 
 def pool(parser: argparse.ArgumentParser, paths: list[Path], out: str | None, argv: list[str] | None) -> None:
@@ -294,7 +354,7 @@ def pool(parser: argparse.ArgumentParser, paths: list[Path], out: str | None, ar
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--trials", type=Path, help="a table's trials.jsonl.gz")
-    parser.add_argument("--envs", nargs="+", help="envs of --trials to list (default: all)")
+    parser.add_argument("--envs", nargs="+", help="envs of --trials or --retrained to list (default: all)")
     parser.add_argument("--runs", nargs="+", default=[], help="finished run dirs to play")
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=12345, help="seed of the start states")
@@ -302,9 +362,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--pool", nargs="+", type=Path, help="earlier results' .json files and tables' runs.jsonl to pool, alone"
     )
+    parser.add_argument(
+        "--retrained", nargs="+", type=Path, help="tables' folders whose runs a final_policy switch changes, alone"
+    )
     args = parser.parse_args(argv)
     if args.pool:
         pool(parser, args.pool, args.out, argv)
+        return
+    if args.retrained:
+        retrained(parser, args.retrained, args.envs, args.out, argv)
         return
     if args.trials is None and not args.runs:
         parser.error("give --trials, --runs, both, or --pool")

@@ -330,4 +330,34 @@ def test_final_policy_pools_the_returns_runs_recorded_under_both_policies(tmp_pa
     assert "4 runs kept both policies; on 1 they play the same returns" in lines[0]
     assert "| all | 3 | 2 of 3 | 1.3 |" in "\n".join(lines)  # +5, +2, -3
     assert any(line.startswith("| ant | 2 | 2 of 2 | 3.5 |") for line in lines)
-    assert any(line.startswith("| humanoid | 1 | – |") for line in lines)
+    assert "| humanoid | 1 | 0 of 1 | -3.0 | – | – |" in lines  # one pair: its difference, no test
+
+
+def test_final_policy_counts_the_runs_a_switch_changes(tmp_path, capsys):
+    from benchmarks.final_policy import main, retrained_rows
+    from ecode.rundata import write_data
+
+    def run(seed, best_trial, config_ids, recorded=False):
+        summary = {"env": "ant", "scheduler": "ecode", "seed": seed, "settings": "", "budget_steps": 10}
+        summary |= {"best_trial": best_trial, "final_returns_by_policy": {"best": [1.0]} if recorded else {}}
+        return summary, [{"trial_id": i, "config_id": c} for i, c in enumerate(config_ids)]
+
+    records = [
+        run(0, 1, [0, 1, 2]),  # the best design (1) never trains again
+        run(1, 0, [0, 1, 0]),  # it trains again in trial 2, returns not recorded
+        run(2, 0, [0, 0], recorded=True),  # trains again, both recorded
+    ]
+    write_data(tmp_path / "table", records)
+    hopper = [({**records[1][0], "env": "hopper"}, records[1][1])]
+    write_data(tmp_path / "other", hopper)
+    rows = retrained_rows([tmp_path / "table", tmp_path / "other"])
+    assert rows == [
+        {"env": "ant", "scheduler": "ecode", "runs": 3, "recorded": 1, "not": 1},
+        {"env": "hopper", "scheduler": "ecode", "runs": 1, "recorded": 0, "not": 1},
+    ]
+    assert [r["env"] for r in retrained_rows([tmp_path / "table", tmp_path / "other"], ["hopper"])] == ["hopper"]
+    main(["--retrained", str(tmp_path / "table"), "--out", str(tmp_path / "retrained")])
+    assert "In all, 1 of 3 runs rerun to switch." in (tmp_path / "retrained.md").read_text()
+    with pytest.raises(SystemExit):
+        main(["--retrained", str(tmp_path / "missing")])
+    assert "no runs.jsonl there" in capsys.readouterr().err

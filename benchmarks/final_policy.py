@@ -41,7 +41,7 @@ from benchmarks.eval_modes import MODES, last_weights, play
 from ecode.checkpoint import load_checkpoint
 from ecode.render import load_best_policy
 from ecode.report import mean_se
-from ecode.rundata import load_data, read_trials
+from ecode.rundata import holds_data, load_data, read_trials
 
 #: schedulers whose trials all train one shared UPN
 SHARED_SCHEDULERS = ("ecode",)
@@ -313,6 +313,19 @@ def to_markdown(trials: list[dict], played: list[dict], episodes: int, command: 
     return "\n".join(lines)
 
 
+def _command(argv: list[str] | None) -> str:
+    """The command line that produced a page, for its "Produced by" line."""
+    return "python -m benchmarks.final_policy " + " ".join(sys.argv[1:] if argv is None else argv)
+
+
+def _write_page(title: str, body: list[str], out: str | None, argv: list[str] | None) -> None:
+    """Prints a page of ``--pool`` or ``--retrained`` and writes it to ``out``.md if given."""
+    text = "\n".join([f"# {title}", "", f"Produced by `{_command(argv)}`.", "", *body, ""])
+    print(text)
+    if out:
+        Path(out).with_suffix(".md").write_text(text)
+
+
 def retrained(
     parser: argparse.ArgumentParser,
     folders: list[Path],
@@ -322,14 +335,13 @@ def retrained(
 ) -> None:
     """``--retrained``: the count of runs a ``final_policy`` switch changes, written to ``out``.md if given."""
     for folder in folders:
-        if not (folder / "runs.jsonl").is_file():
+        if not holds_data(folder):
             parser.error(f"--retrained {folder}: no runs.jsonl there (give a table's folder, e.g. docs/results/table2)")
-    command = "python -m benchmarks.final_policy " + " ".join(sys.argv[1:] if argv is None else argv)
-    lines = ["# The runs a switch of `final_policy` changes", "", f"Produced by `{command}`.", ""]
-    text = "\n".join([*lines, *retrained_markdown(retrained_rows(folders, envs)), ""])
-    print(text)
-    if out:
-        Path(out).with_suffix(".md").write_text(text)
+    try:
+        rows = retrained_rows(folders, envs)
+    except (json.JSONDecodeError, KeyError, TypeError, OSError) as error:
+        parser.error(f"--retrained: not a table's collected runs ({type(error).__name__}: {error})")
+    _write_page("The runs a switch of `final_policy` changes", retrained_markdown(rows), out, argv)
 
 
 def pool(parser: argparse.ArgumentParser, paths: list[Path], out: str | None, argv: list[str] | None) -> None:
@@ -337,18 +349,13 @@ def pool(parser: argparse.ArgumentParser, paths: list[Path], out: str | None, ar
     for path in paths:
         if not path.is_file():
             parser.error(f"--pool {path}: no such file")
-    command = "python -m benchmarks.final_policy " + " ".join(sys.argv[1:] if argv is None else argv)
-    lines = ["# `latest` against `best`, pooled over envs", "", f"Produced by `{command}`.", ""]
     try:
         rows = pooled_rows(paths)
     except (json.JSONDecodeError, KeyError, TypeError) as error:
         parser.error(
             f"--pool: not a results .json of this benchmark nor a runs.jsonl ({type(error).__name__}: {error})"
         )
-    text = "\n".join([*lines, *pooled_markdown(rows), ""])
-    print(text)
-    if out:
-        Path(out).with_suffix(".md").write_text(text)
+    _write_page("`latest` against `best`, pooled over envs", pooled_markdown(rows), out, argv)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -379,7 +386,7 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(1)
     trials = trial_rows(load_trials(args.trials), args.envs) if args.trials else []
     played = played_rows(args.runs, args.episodes, args.seed)
-    command = "python -m benchmarks.final_policy " + " ".join(sys.argv[1:] if argv is None else argv)
+    command = _command(argv)
     text = to_markdown(trials, played, args.episodes, command)
     print(text)
     if args.out:

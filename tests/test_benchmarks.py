@@ -361,3 +361,8 @@ def test_final_policy_counts_the_runs_a_switch_changes(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["--retrained", str(tmp_path / "missing")])
     assert "no runs.jsonl there" in capsys.readouterr().err
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "runs.jsonl").write_text("not json\n")
+    with pytest.raises(SystemExit):
+        main(["--retrained", str(tmp_path / "bad")])
+    assert "not a table's collected runs (JSONDecodeError" in capsys.readouterr().err

@@ -26,7 +26,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from ecode.render import load_best_policy
 from ecode.report import mean_se
-from ecode.rundata import read_trials
+from ecode.rundata import best_trial_record, read_trials
 from ecode.upn.trainer import SHARED_KEY
 
 MODES = {"mode": ExplorationType.DETERMINISTIC, "sampled": ExplorationType.RANDOM}
@@ -65,8 +65,7 @@ def last_weights(run_dir: str, summary: dict) -> dict:
     if summary["policy_mode"] == "shared":
         return policies[SHARED_KEY]["actor"]
     trials = read_trials(run_dir)
-    best = next(t for t in trials if t["trial_id"] == summary["best_trial"])
-    return policies[best["config_id"]]["actor"]
+    return policies[best_trial_record(summary, trials)["config_id"]]["actor"]
 
 
 def evaluate_run(run_dir: str, episodes: int, seed: int, policy: str = "best") -> dict:

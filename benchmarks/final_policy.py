@@ -41,7 +41,7 @@ from benchmarks.eval_modes import MODES, last_weights, play
 from ecode.checkpoint import load_checkpoint
 from ecode.render import load_best_policy
 from ecode.report import mean_se
-from ecode.rundata import holds_data, load_data, read_trials
+from ecode.rundata import holds_data, load_data, read_trials, trained_after_best
 
 #: schedulers whose trials all train one shared UPN
 SHARED_SCHEDULERS = ("ecode",)
@@ -275,10 +275,7 @@ def retrained_rows(folders: list[Path], envs: list[str] | None = None) -> list[d
                 continue
             row = counts.setdefault((summary["env"], summary["scheduler"]), {"runs": 0, "recorded": 0, "not": 0})
             row["runs"] += 1
-            best = next((t for t in trials if t["trial_id"] == summary.get("best_trial")), None)
-            if best is None or not any(
-                t["config_id"] == best["config_id"] and t["trial_id"] > best["trial_id"] for t in trials
-            ):
+            if not trained_after_best(summary, trials):
                 continue
             row["recorded" if summary.get("final_returns_by_policy") else "not"] += 1
     return [{"env": env, "scheduler": scheduler, **row} for (env, scheduler), row in sorted(counts.items())]

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ecode.report import LABELS, Run
+from ecode.rundata import best_trial_record
 
 __all__ = ["plot_all"]
 
@@ -137,7 +138,7 @@ def plot_search(run: Run, out: Path) -> Path:
     plt = _pyplot()
     steps = np.cumsum([t["steps"] for t in run.trials])
     scores = np.array([np.nan if t["score"] is None else t["score"] for t in run.trials])
-    best_config = next((t["config_id"] for t in run.trials if t["trial_id"] == run.summary["best_trial"]), None)
+    best_config = (best_trial_record(run.summary, run.trials) or {}).get("config_id")
     best = np.array([t["config_id"] == best_config for t in run.trials])
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(steps, scores, ".", color="0.5", label="trial score")
@@ -160,7 +161,7 @@ def final_policy_spans(run: Run) -> list[tuple[int, int]]:
     ``final_policy=best``, up to the best design's last trial's end with ``latest``), or a per-design
     policy's trials of the best design's configuration. Empty for runs whose trials do not record their spans."""
     s = run.summary
-    best = next((t for t in run.trials if t["trial_id"] == s["best_trial"]), None)
+    best = best_trial_record(s, run.trials)
     if best is None or "ppo_iterations" not in best:
         return []
     final_policy = s.get("final_policy", "best")

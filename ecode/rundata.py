@@ -33,11 +33,13 @@ __all__ = [
     "JOURNAL_FILE",
     "RUNS_FILE",
     "TRIALS_FILE",
+    "best_trial_record",
     "holds_data",
     "load_data",
     "merge_data",
     "read_trials",
     "run_id",
+    "trained_after_best",
     "write_data",
 ]
 
@@ -62,6 +64,32 @@ def run_id(summary: dict) -> list:
     identity = [summary.get(key) for key in RUN_ID_KEYS]
     identity[RUN_ID_KEYS.index("settings")] = identity[RUN_ID_KEYS.index("settings")] or ""
     return identity
+
+
+def best_trial_record(summary: dict, trials: Sequence[dict]) -> dict | None:
+    """The trial record of the run's best trial (``summary["best_trial"]``); None if the run has none.
+
+    Examples:
+        >>> best_trial_record({"best_trial": 1}, [{"trial_id": 0}, {"trial_id": 1, "config_id": 4}])
+        {'trial_id': 1, 'config_id': 4}
+    """
+    best = summary.get("best_trial")
+    return next((t for t in trials if t["trial_id"] == best), None)
+
+
+def trained_after_best(summary: dict, trials: Sequence[dict]) -> bool:
+    """Whether the best trial's design trained again after the best trial, so that the best design's latest
+    policy differs from the best trial's (``final_policy`` best against latest).
+
+    Examples:
+        >>> trials = [{"trial_id": 0, "config_id": 0}, {"trial_id": 1, "config_id": 1}, {"trial_id": 2, "config_id": 0}]
+        >>> trained_after_best({"best_trial": 0}, trials), trained_after_best({"best_trial": 1}, trials)
+        (True, False)
+    """
+    best = best_trial_record(summary, trials)
+    return best is not None and any(
+        t["config_id"] == best["config_id"] and t["trial_id"] > best["trial_id"] for t in trials
+    )
 
 
 def holds_data(folder: str | Path) -> bool:

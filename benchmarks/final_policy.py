@@ -7,6 +7,8 @@ Usage:
     python -m benchmarks.final_policy --pool RESULT.json|runs.jsonl ... [--out benchmarks/results/final_policy/pooled]
     python -m benchmarks.final_policy --retrained docs/results/table2 ... [--envs hopper walker2d]
                                        [--out benchmarks/results/final_policy/retrained]
+    python -m benchmarks.final_policy --switch docs/results/table2 ... --to latest [--envs hopper walker2d]
+                                       [--out benchmarks/results/final_policy/switched]
 
 A run keeps three policies for its best design: the policy as it was when the best trial ended (``best``), as
 it was when the best design's last trial ended (``latest``) and at the end of the search (``last``). Under
@@ -23,6 +25,10 @@ compares ``latest`` with ``best`` over all their runs where the two differ, in a
 ``--retrained`` reads tables' collected runs and counts, per env and scheduler, the runs whose best design
 trained again after its best trial: only their final return depends on ``final_policy``, and of those only the
 runs that recorded both returns can switch without training again.
+``--switch`` rewrites those tables' collected runs (of ``--envs``) as if played under ``--to``: a run takes its
+recorded returns under that policy, or keeps its returns where the two policies are one (its best design never
+trained after its best trial); the others stay as they are, under their own ``final_policy``, for
+``python -m benchmarks.paper`` to rerun, since it reruns a run whose ``final_policy`` is not its env's.
 """
 
 from __future__ import annotations
@@ -41,11 +47,13 @@ from benchmarks.eval_modes import MODES, last_weights, play
 from ecode.checkpoint import load_checkpoint
 from ecode.render import load_best_policy
 from ecode.report import mean_se
-from ecode.rundata import holds_data, load_data, read_trials, trained_after_best
+from ecode.rundata import holds_data, load_data, read_trials, trained_after_best, write_data
 
 #: schedulers whose trials all train one shared UPN
 SHARED_SCHEDULERS = ("ecode",)
 POLICIES = ("best", "latest", "last")
+#: the two policies a run records its final returns under (ecode.runner.COMPARED_POLICIES)
+COMPARED = ("best", "latest")
 
 
 def load_trials(path: Path) -> dict[tuple, list[dict]]:
@@ -281,6 +289,88 @@ def retrained_rows(folders: list[Path], envs: list[str] | None = None) -> list[d
     return [{"env": env, "scheduler": scheduler, **row} for (env, scheduler), row in sorted(counts.items())]
 
 
+def switched_summary(summary: dict, trials: list[dict], to: str) -> dict | None:
+    """``summary`` as if its run had played ``to`` (best or latest) at the end, or None where only a rerun can
+    tell: its best design trained again after its best trial and the run did not record ``to``'s returns.
+
+    Examples:
+        >>> trials = [{"trial_id": 0, "config_id": 0}, {"trial_id": 1, "config_id": 0}]
+        >>> recorded = {"best_trial": 0, "final_policy": "best", "final_returns_by_policy": {"latest": [1.0, 3.0]}}
+        >>> switched = switched_summary(recorded, trials, "latest")
+        >>> switched["final_policy"], switched["final_return_mean"], switched["final_return_std"]
+        ('latest', 2.0, 1.0)
+        >>> switched_summary({"best_trial": 0, "final_policy": "best"}, trials, "latest") is None
+        True
+        >>> switched_summary({"best_trial": 1, "final_policy": "best", "final_returns": [5.0]}, trials, "latest")
+        {'best_trial': 1, 'final_policy': 'latest', 'final_returns': [5.0]}
+    """
+    recorded = (summary.get("final_returns_by_policy") or {}).get(to)
+    if recorded is not None:
+        return summary | {
+            "final_policy": to,
+            "final_returns": recorded,
+            "final_return_mean": statistics.fmean(recorded),
+            "final_return_std": statistics.pstdev(recorded),
+        }
+    if summary.get("final_policy", "best") in COMPARED and not trained_after_best(summary, trials):
+        return summary | {"final_policy": to}  # best and latest are the same weights, so the same returns
+    return None
+
+
+def switched_rows(folders: list[Path], to: str, envs: list[str] | None = None) -> list[dict]:
+    """Rewrites the collected runs of ``folders`` (those of ``envs``; all, if None) that were played under
+    another policy than ``to`` (see :func:`switched_summary`); returns a row per such run, saying how it
+    switched (``recorded``, ``same policy``) or that it is left for a rerun."""
+    rows = []
+    for folder in folders:
+        records = load_data(folder)
+        for i, (summary, trials) in enumerate(records):
+            if (envs is not None and summary["env"] not in envs) or summary.get("final_policy", "best") == to:
+                continue
+            switched = switched_summary(summary, trials, to)
+            if switched is not None:
+                records[i] = (switched, trials)
+            recorded = to in (summary.get("final_returns_by_policy") or {})
+            how = "left for a rerun" if switched is None else "recorded" if recorded else "same policy"
+            after = None if switched is None else switched["final_return_mean"]
+            rows.append(
+                {
+                    "table": folder.name,
+                    "env": summary["env"],
+                    "scheduler": summary["scheduler"],
+                    "seed": summary["seed"],
+                    "before": summary["final_return_mean"],
+                    "after": after,
+                    "how": how,
+                }
+            )
+        write_data(folder, records)
+    return rows
+
+
+def _one_decimal(value: float | None) -> str:
+    return "–" if value is None else f"{value:.1f}"
+
+
+def switched_markdown(rows: list[dict], to: str) -> list[str]:
+    """``switched_rows`` as a table, with what each run's final return became."""
+    lines = [
+        f"The collected runs that were played under another policy than `{to}`, and how each switched: "
+        f"`recorded`, to the returns it recorded under `{to}`; `same policy`, as its best design never trained "
+        "after its best trial; `left for a rerun`, as it did neither.",
+        "",
+        "| table | env | scheduler | seed | final return before | after | how |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['table']} | {r['env']} | {r['scheduler']} | {r['seed']} | {_one_decimal(r['before'])} | "
+        f"{_one_decimal(r['after'])} | {r['how']} |"
+        for r in rows
+    ]
+    left = sum(r["after"] is None for r in rows)
+    return [*lines, "", f"In all, {len(rows) - left} of {len(rows)} runs switched; {left} left for a rerun."]
+
+
 def retrained_markdown(rows: list[dict]) -> list[str]:
     """``retrained_rows`` as a table, with the total that a switch of ``final_policy`` would rerun."""
     lines = [
@@ -341,6 +431,22 @@ def retrained(
     _write_page("The runs a switch of `final_policy` changes", retrained_markdown(rows), out, argv)
 
 
+def switch(
+    parser: argparse.ArgumentParser,
+    folders: list[Path],
+    to: str,
+    envs: list[str] | None,
+    out: str | None,
+    argv: list[str] | None,
+) -> None:
+    """``--switch``: rewrites the tables' collected runs as played under ``to``; the page goes to ``out``.md."""
+    for folder in folders:
+        if not holds_data(folder):
+            parser.error(f"--switch {folder}: no runs.jsonl there (give a table's folder, e.g. docs/results/table2)")
+    rows = switched_rows(folders, to, envs)
+    _write_page(f"The collected runs switched to `final_policy={to}`", switched_markdown(rows, to), out, argv)
+
+
 def pool(parser: argparse.ArgumentParser, paths: list[Path], out: str | None, argv: list[str] | None) -> None:
     """``--pool``: the paired comparison over earlier results' runs, written to ``out``.md if given."""
     for path in paths:
@@ -358,7 +464,7 @@ def pool(parser: argparse.ArgumentParser, paths: list[Path], out: str | None, ar
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--trials", type=Path, help="a table's trials.jsonl.gz")
-    parser.add_argument("--envs", nargs="+", help="envs of --trials or --retrained to list (default: all)")
+    parser.add_argument("--envs", nargs="+", help="envs of --trials, --retrained or --switch (default: all)")
     parser.add_argument("--runs", nargs="+", default=[], help="finished run dirs to play")
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=12345, help="seed of the start states")
@@ -369,7 +475,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--retrained", nargs="+", type=Path, help="tables' folders whose runs a final_policy switch changes, alone"
     )
+    parser.add_argument("--switch", nargs="+", type=Path, help="tables' folders to rewrite as played under --to")
+    parser.add_argument("--to", choices=COMPARED, help="--switch: the final_policy the runs switch to")
     args = parser.parse_args(argv)
+    if args.switch:
+        if args.to is None:
+            parser.error("--switch needs --to best or --to latest")
+        switch(parser, args.switch, args.to, args.envs, args.out, argv)
+        return
     if args.pool:
         pool(parser, args.pool, args.out, argv)
         return

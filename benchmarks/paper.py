@@ -10,9 +10,10 @@ length per budget), ``constrained_design`` (Ant with a broken leg) or
 into ``runs/paper/<table>`` (not committed: checkpoints and policies); a sweep
 that was cut off continues where it stopped when the command runs again, and
 finished runs are only re-evaluated. A run already collected into the table's
-data is not run again, so a fresh checkout (without ``runs/paper``) goes on
-with the runs that are still missing. After each sweep the finished runs are
-collected into ``docs/results/<table>/`` (``runs.jsonl``, ``trials.jsonl.gz``)
+data is not run again (unless its final return was played under another
+``final_policy`` than its env's today), so a fresh checkout (without
+``runs/paper``) goes on with the runs that are still missing. After each
+sweep the finished runs are collected into ``docs/results/<table>/`` (``runs.jsonl``, ``trials.jsonl.gz``)
 and the page ``docs/results/<table>/index.md`` and its figures are written
 from that data by ``python -m ecode.report``. ``--report-only`` skips the
 sweeps and remakes the page from the runs finished so far; ``--extra`` adds
@@ -26,6 +27,7 @@ table's runs between them, each on its own cores.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import re
 import shlex
@@ -121,13 +123,30 @@ def sweep_seeds(value: str) -> list[int]:
     return [int(seed) for seed in value.split(",")]
 
 
+@functools.cache
+def env_final_policy(env: str) -> str:
+    """The ``final_policy`` that ``env``'s config gives a run (``conf/env/<env>.yaml``)."""
+    from ecode.config import compose
+
+    return compose([f"env={env}"]).final_policy
+
+
+def is_current(run: dict) -> bool:
+    """Whether a collected run's final return was played under the policy its env plays today (or under one its
+    settings chose), so that rerunning its command would not change it."""
+    settings = run.get("settings") or ""
+    chosen = any(part.startswith("final_policy=") for part in settings.split(","))
+    return chosen or run.get("final_policy", "best") == env_final_policy(run["env"])
+
+
 def collected_runs(table: str) -> set[tuple[str, str, int, str]]:
-    """``(env, scheduler, seed, settings)`` of every run already collected into ``docs/results/<table>/``."""
+    """``(env, scheduler, seed, settings)`` of every run collected into ``docs/results/<table>/`` that is
+    current (:func:`is_current`); the others run again."""
     data = ROOT / PAGES / table / "runs.jsonl"
     if not data.exists():
         return set()
     runs = (json.loads(line) for line in data.read_text().splitlines() if line.strip())
-    return {(run["env"], run["scheduler"], run["seed"], run.get("settings") or "") for run in runs}
+    return {(run["env"], run["scheduler"], run["seed"], run.get("settings") or "") for run in runs if is_current(run)}
 
 
 def pending_sweeps(sweep: str, collected: set[tuple[str, str, int, str]], envs: list[str] | None = None) -> list[str]:

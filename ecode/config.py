@@ -68,6 +68,8 @@ class EnvConfig:
     backend: Optional[str] = None  # MuJoCo robots: batched | gymnasium | warp; None for classic control
     nthread: Union[int, str] = 1  # backend=batched: threads stepping the physics, or auto (the cores it may use)
     robot: Optional[str] = None  # env=robot: the robot YAML
+    #: the run's ``final_policy`` unless one is given: best | latest | last (see RunConfig.final_policy)
+    final_policy: str = "best"
     kwargs: dict[str, Any] = field(default_factory=dict)
 
 
@@ -96,7 +98,8 @@ class RunConfig:
     budget: BudgetConfig = field(default_factory=BudgetConfig)  # total_steps: env steps for the whole search
     final_eval_episodes: int = 10  # deterministic episodes of the best design for summary.json
     #: best: the policy as it was when the best trial ended (the paper's best design-policy pair) | latest: as it
-    #: was when the best design's last trial ended (its best trial's, or a later one's) | last: the final one
+    #: was when the best design's last trial ended (its best trial's, or a later one's) | last: the final one.
+    #: conf/config.yaml takes it from the env (env.final_policy)
     final_policy: str = "best"
     concurrent_trials: bool = True  # shared UPN: train the trials of a rung together, in one batched env
     torch_threads: int = 1  # small MLPs on few cores train fastest on one thread

@@ -88,6 +88,31 @@ def test_paper_sweeps_skip_the_runs_already_collected(tmp_path, monkeypatch):
     assert paper.collected_runs("table2") == set()
 
 
+def test_paper_sweeps_rerun_a_run_played_under_another_policy_than_its_envs(tmp_path, monkeypatch):
+    from benchmarks import paper
+
+    page = tmp_path / "docs" / "results" / "table2"
+    page.mkdir(parents=True)
+    run = {"env": "hopper", "scheduler": "ecode", "settings": ""}  # hopper plays `latest`, cartpole `best`
+    runs = [
+        {**run, "seed": 0, "final_policy": "best"},
+        {**run, "seed": 1, "final_policy": "latest"},
+        {**run, "seed": 2, "final_policy": "best", "settings": "final_policy=best"},  # chosen: current
+        {**run, "env": "cartpole", "seed": 0},  # no final_policy recorded: best
+    ]
+    page.joinpath("runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in runs))
+    monkeypatch.setattr(paper, "ROOT", tmp_path)
+    collected = paper.collected_runs("table2")
+    assert collected == {
+        ("hopper", "ecode", 1, ""),
+        ("hopper", "ecode", 2, "final_policy=best"),
+        ("cartpole", "ecode", 0, ""),
+    }
+    assert paper.pending_sweeps("env=hopper scheduler=ecode seed=range(0,2)", collected) == [
+        "env=hopper scheduler=ecode seed=0"
+    ]
+
+
 def test_grad_clip_share_recovers_the_norms_before_the_clip():
     import torch
 
@@ -366,3 +391,32 @@ def test_final_policy_counts_the_runs_a_switch_changes(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["--retrained", str(tmp_path / "bad")])
     assert "not a table's collected runs (JSONDecodeError" in capsys.readouterr().err
+
+
+def test_final_policy_switch_rewrites_what_it_can_and_leaves_the_rest_for_a_rerun(tmp_path, capsys):
+    from benchmarks.final_policy import main
+    from ecode.rundata import load_data, write_data
+
+    def run(seed, best_trial, config_ids, by_policy=None):
+        summary = {"env": "ant", "scheduler": "ecode", "seed": seed, "settings": "", "budget_steps": 10}
+        summary |= {"best_trial": best_trial, "final_policy": "best", "final_returns": [2.0], "final_return_mean": 2.0}
+        summary |= {"final_returns_by_policy": by_policy} if by_policy else {}
+        return summary, [{"trial_id": i, "config_id": c} for i, c in enumerate(config_ids)]
+
+    records = [
+        run(0, 1, [0, 1, 2]),  # the best design never trains again: the same policy
+        run(1, 0, [0, 1, 0]),  # it trains again, not recorded: left
+        run(2, 0, [0, 0], by_policy={"best": [2.0], "latest": [4.0, 6.0]}),  # recorded
+    ]
+    write_data(tmp_path / "table", records)
+    main(["--switch", str(tmp_path / "table"), "--to", "latest", "--out", str(tmp_path / "switched")])
+    summaries = [summary for summary, _ in load_data(tmp_path / "table")]
+    assert [s["final_policy"] for s in summaries] == ["latest", "best", "latest"]
+    assert [s["final_return_mean"] for s in summaries] == [2.0, 2.0, 5.0]
+    assert summaries[2]["final_returns"] == [4.0, 6.0] and summaries[2]["final_return_std"] == 1.0
+    page = (tmp_path / "switched.md").read_text()
+    assert "| table | ant | ecode | 1 | 2.0 | – | left for a rerun |" in page
+    assert "| table | ant | ecode | 2 | 2.0 | 5.0 | recorded |" in page
+    assert "In all, 2 of 3 runs switched; 1 left for a rerun." in page
+    main(["--switch", str(tmp_path / "table"), "--to", "latest"])  # again: only the one left is listed
+    assert "In all, 0 of 1 runs switched; 1 left for a rerun." in capsys.readouterr().out

@@ -59,3 +59,11 @@ def test_a_value_of_the_wrong_type_names_its_key_for_every_key(env):
 def test_an_unknown_key_is_named():
     with pytest.raises(ValueError, match=r"^ppo.lrr is not a setting"):
         check_overrides(["ppo.lrr=3"])
+
+
+@pytest.mark.parametrize("env", ENVS)
+def test_the_env_names_the_final_policy_and_an_override_wins(env):
+    # MuJoCo envs score trials on training episodes, so they play the best design's latest policy
+    expected = "latest" if env in robot_names() else "best"
+    assert compose([f"env={env}"]).final_policy == expected
+    assert compose([f"env={env}", "final_policy=last"]).final_policy == "last"

@@ -11,6 +11,7 @@ defaults:
 
 budget:
   total_steps: ${env.budget_steps}   # env steps for the whole search
+final_policy: ${env.final_policy}    # which policy plays the final evaluation: the env's choice (conf/env/*.yaml)
 
 hydra:
   job:

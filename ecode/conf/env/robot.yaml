@@ -4,6 +4,7 @@
 name: robot              # the env's name in run directories and summaries
 robot: null              # the robot YAML (required)
 budget_steps: 2_130_000
+final_policy: latest     # the best design's policy after its last trial: a trial scored on its noisy training episodes makes the best trial partly luck
 backend: batched         # batched | gymnasium | warp, as for the bundled robots
 nthread: auto
 kwargs: {}

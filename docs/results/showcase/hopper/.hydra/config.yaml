@@ -4,6 +4,7 @@ env:
   backend: batched
   nthread: 1
   robot: null
+  final_policy: latest
   kwargs: {}
 scheduler:
   name: ecode
@@ -48,9 +49,10 @@ seed: 2
 budget:
   total_steps: ${env.budget_steps}
 final_eval_episodes: 10
-final_policy: best
+final_policy: ${env.final_policy}
 concurrent_trials: true
 torch_threads: 1
+device: cpu
 progress: false
 logger: csv
 render: false

@@ -413,6 +413,13 @@ def _write_page(title: str, body: list[str], out: str | None, argv: list[str] | 
         Path(out).with_suffix(".md").write_text(text)
 
 
+def _require_tables(parser: argparse.ArgumentParser, flag: str, folders: list[Path]) -> None:
+    """Exits with a one-line error naming ``flag`` and the first folder that holds no collected runs."""
+    for folder in folders:
+        if not holds_data(folder):
+            parser.error(f"{flag} {folder}: no runs.jsonl there (give a table's folder, e.g. docs/results/table2)")
+
+
 def retrained(
     parser: argparse.ArgumentParser,
     folders: list[Path],
@@ -421,9 +428,7 @@ def retrained(
     argv: list[str] | None,
 ) -> None:
     """``--retrained``: the count of runs a ``final_policy`` switch changes, written to ``out``.md if given."""
-    for folder in folders:
-        if not holds_data(folder):
-            parser.error(f"--retrained {folder}: no runs.jsonl there (give a table's folder, e.g. docs/results/table2)")
+    _require_tables(parser, "--retrained", folders)
     try:
         rows = retrained_rows(folders, envs)
     except (json.JSONDecodeError, KeyError, TypeError, OSError) as error:
@@ -440,9 +445,7 @@ def switch(
     argv: list[str] | None,
 ) -> None:
     """``--switch``: rewrites the tables' collected runs as played under ``to``; the page goes to ``out``.md."""
-    for folder in folders:
-        if not holds_data(folder):
-            parser.error(f"--switch {folder}: no runs.jsonl there (give a table's folder, e.g. docs/results/table2)")
+    _require_tables(parser, "--switch", folders)
     rows = switched_rows(folders, to, envs)
     _write_page(f"The collected runs switched to `final_policy={to}`", switched_markdown(rows, to), out, argv)
 

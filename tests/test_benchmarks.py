@@ -383,9 +383,10 @@ def test_final_policy_counts_the_runs_a_switch_changes(tmp_path, capsys):
     assert [r["env"] for r in retrained_rows([tmp_path / "table", tmp_path / "other"], ["hopper"])] == ["hopper"]
     main(["--retrained", str(tmp_path / "table"), "--out", str(tmp_path / "retrained")])
     assert "In all, 1 of 3 runs rerun to switch." in (tmp_path / "retrained.md").read_text()
-    with pytest.raises(SystemExit):
-        main(["--retrained", str(tmp_path / "missing")])
-    assert "no runs.jsonl there" in capsys.readouterr().err
+    for flag in (["--retrained"], ["--to", "best", "--switch"]):
+        with pytest.raises(SystemExit):
+            main([*flag, str(tmp_path / "missing")])
+        assert f"{flag[-1]} {tmp_path / 'missing'}: no runs.jsonl there" in capsys.readouterr().err
     (tmp_path / "bad").mkdir()
     (tmp_path / "bad" / "runs.jsonl").write_text("not json\n")
     with pytest.raises(SystemExit):

@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import gzip
 import json
+import math
 import statistics
 import sys
 from collections import defaultdict
@@ -213,6 +214,7 @@ def recorded_rows(path: Path) -> list[dict]:
                     "env": summary["env"],
                     "scheduler": summary["scheduler"],
                     "seed": summary["seed"],
+                    "best_score": summary.get("best_score"),
                     "best": statistics.fmean(by_policy["best"]),
                     "latest": statistics.fmean(by_policy["latest"]),
                 }
@@ -222,16 +224,27 @@ def recorded_rows(path: Path) -> list[dict]:
 
 def pooled_rows(paths: list[Path]) -> list[dict]:
     """The runs that kept both ``best`` and ``latest``: played ones of earlier results (``--out``'s ``.json``)
-    and recorded ones of tables' ``runs.jsonl``. A run in both counts once, with its recorded returns."""
+    and recorded ones of tables' ``runs.jsonl``. A run in both counts once, with its recorded returns; a rerun
+    whose best trial scored otherwise (its search did not replay, e.g. on another machine) is another search,
+    so both count."""
     recorded = [row for path in paths if path.suffix == ".jsonl" for row in recorded_rows(path)]
-    seen = {(r["env"], r["scheduler"], r["seed"]) for r in recorded}
+    scores = {(r["env"], r["scheduler"], r["seed"]): r["best_score"] for r in recorded}
     played = []
     for path in (p for p in paths if p.suffix != ".jsonl"):
         for row in json.loads(path.read_text())["played"]:
             key = (row["env"], _scheduler_of(row), row["seed"])
-            if {"best", "latest"} <= row["played"].keys() and key not in seen:
+            if {"best", "latest"} <= row["played"].keys() and not _same_search(row, scores, key):
                 played.append({"env": row["env"], "scheduler": key[1], "seed": row["seed"], **row["played"]})
-    return played + recorded
+    return played + [{k: v for k, v in r.items() if k != "best_score"} for r in recorded]
+
+
+def _same_search(row: dict, scores: dict, key: tuple) -> bool:
+    """Whether a played run is also among the recorded ones: the same key and, where both know it, the same
+    best-trial score."""
+    if key not in scores:
+        return False
+    played_score, recorded_score = (row.get("best") or {}).get("score"), scores[key]
+    return played_score is None or recorded_score is None or math.isclose(played_score, recorded_score)
 
 
 def _pooled_line(label: str, differ: list[dict]) -> str:

@@ -328,33 +328,56 @@ def test_final_policy_pools_only_the_runs_whose_two_policies_differ(tmp_path):
 def test_final_policy_pools_the_returns_runs_recorded_under_both_policies(tmp_path):
     from benchmarks.final_policy import pooled_markdown, pooled_rows
 
-    def summary(env, scheduler, seed, best, latest):
+    def summary(env, scheduler, seed, best, latest, best_score=50.0):
         by_policy = {"best": best, "latest": latest} if best else {}
-        return {"env": env, "scheduler": scheduler, "seed": seed, "final_returns_by_policy": by_policy}
+        return {
+            "env": env,
+            "scheduler": scheduler,
+            "seed": seed,
+            "best_score": best_score,
+            "final_returns_by_policy": by_policy,
+        }
 
     runs = [
         summary("ant", "hyperband", 0, [10.0, 12.0], [15.0, 17.0]),  # +5
         summary("ant", "ecode", 1, [8.0], [8.0]),  # the same returns
         summary("ant", "ecode", 2, None, None),  # recorded before runs kept both
         summary("humanoid", "ecode", 0, [30.0], [27.0]),  # -3
+        summary("ant", "ecode", 4, [20.0], [20.0], best_score=70.0),  # a rerun that did not replay seed 4's search
     ]
     (tmp_path / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in runs))
     played = [  # ant ecode seed 1 was also played from its run dir: it counts once, as recorded
         {"env": "ant", "seed": 1, "run": "runs/paper/table2/ant_ecode_seed1", "played": {"best": 1.0, "latest": 9.0}},
         {"env": "ant", "seed": 3, "run": "runs/paper/table2/ant_ecode_seed3", "played": {"best": 1.0, "latest": 3.0}},
+        {  # its best trial scored 50.0, as the recorded run's did: the same search, counted once
+            "env": "ant",
+            "seed": 1,
+            "run": "runs/paper/table2/ant_ecode_seed1",
+            "best": {"score": 50.0},
+            "played": {"best": 1.0, "latest": 9.0},
+        },
+        {  # the recorded seed 4 scored 70.0: another search, so both count
+            "env": "ant",
+            "seed": 4,
+            "run": "runs/paper/table2/ant_ecode_seed4",
+            "best": {"score": 60.0},
+            "played": {"best": 6.0, "latest": 4.0},
+        },
     ]
     (tmp_path / "ant.json").write_text(json.dumps({"played": played}))
     rows = pooled_rows([tmp_path / "ant.json", tmp_path / "runs.jsonl"])
     assert sorted((r["env"], r["scheduler"], r["seed"]) for r in rows) == [
         ("ant", "ecode", 1),
         ("ant", "ecode", 3),
+        ("ant", "ecode", 4),
+        ("ant", "ecode", 4),
         ("ant", "hyperband", 0),
         ("humanoid", "ecode", 0),
     ]
     lines = pooled_markdown(rows)
-    assert "4 runs kept both policies; on 1 they play the same returns" in lines[0]
-    assert "| all | 3 | 2 of 3 | 1.3 |" in "\n".join(lines)  # +5, +2, -3
-    assert any(line.startswith("| ant | 2 | 2 of 2 | 3.5 |") for line in lines)
+    assert "6 runs kept both policies; on 2 they play the same returns" in lines[0]
+    assert "| all | 4 | 2 of 4 | 0.5 |" in "\n".join(lines)  # +5, +2, -2, -3
+    assert any(line.startswith("| ant | 3 | 2 of 3 | 1.7 |") for line in lines)
     assert "| humanoid | 1 | 0 of 1 | -3.0 | – | – |" in lines  # one pair: its difference, no test
 
 

@@ -60,6 +60,7 @@ from ecode.upn import PPOConfig, PPOTrainer
 
 log = logging.getLogger("ecode")
 CHECKPOINT = "checkpoint.pt"
+LOCK_FILE = ".lock"
 #: which policy the final evaluation of the best design uses (see ``RunConfig.final_policy``)
 FINAL_POLICIES = ("best", "latest", "last")
 
@@ -567,6 +568,12 @@ def run(cfg: DictConfig, run_dir: str | Path, settings: str = "") -> dict:
         )
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    with run_dir_lock(run_dir):
+        return _run_in(cfg, run_dir, settings, start)
+
+
+def _run_in(cfg: DictConfig, run_dir: Path, settings: str, start: float) -> dict:
+    """The search of :func:`run` in ``run_dir``, which this process holds."""
     torch.set_num_threads(int(cfg.torch_threads))
     seed_everything(int(cfg.seed))
     space, scheduler, trainer, spu = build(cfg)
@@ -583,6 +590,39 @@ def run(cfg: DictConfig, run_dir: str | Path, settings: str = "") -> dict:
     if cfg.get("render"):
         render_best(run_dir)
     return summary
+
+
+@contextlib.contextmanager
+def run_dir_lock(run_dir: Path):
+    """Holds ``run_dir/.lock`` for one run; a second run in the same directory stops with a clear error.
+
+    Two processes resuming one checkpoint would interleave their trials and overwrite each other's results.
+    The lock is an OS file lock, released when the process ends however it ends; where ``fcntl`` is missing
+    (Windows) runs go unguarded.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - POSIX only
+        yield
+        return
+    with open(run_dir / LOCK_FILE, "a+") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.seek(0)
+            holder = lock.read().strip() or "unknown"
+            raise RuntimeError(
+                f"{run_dir} is in use by another run (pid {holder}): wait for it to end, or give this run "
+                "another directory"
+            ) from None
+        lock.seek(0)
+        lock.truncate()
+        lock.write(str(os.getpid()))
+        lock.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 @contextlib.contextmanager

@@ -343,3 +343,10 @@ def test_a_kill_inside_a_long_rung_loses_at_most_one_iteration_and_the_run_ends_
     assert out.returncode == 0, out.stderr
     assert f"the trials in progress go on after {kept} of their env steps" in out.stdout + out.stderr
     assert outcome(run_dir) == outcome(reference_dir)
+
+
+def test_a_run_into_a_directory_another_run_holds_stops_before_it_writes(tmp_path):
+    with ecode.runner.run_dir_lock(tmp_path):
+        with pytest.raises(RuntimeError, match="is in use by another run"):
+            run(_config(), tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock"]  # no checkpoint, no journal

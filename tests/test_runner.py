@@ -57,3 +57,17 @@ def test_equal_policies_share_the_final_return_without_playing_again():
 @pytest.mark.parametrize("best,latest,final", [(weights(1.0), None, [9.0]), (weights(1.0), weights(2.0), [])])
 def test_nothing_is_recorded_without_both_policies_or_a_final_return(best, latest, final):
     assert record("best", best, latest, final) == ({}, [])
+
+
+def test_a_second_run_in_the_same_directory_stops_while_the_first_holds_it(tmp_path):
+    import os
+
+    from ecode.runner import run_dir_lock
+
+    with run_dir_lock(tmp_path):
+        assert (tmp_path / ".lock").read_text() == str(os.getpid())
+        with pytest.raises(RuntimeError, match=rf"{tmp_path} is in use by another run \(pid {os.getpid()}\)"):
+            with run_dir_lock(tmp_path):
+                pass
+    with run_dir_lock(tmp_path):  # released when the first run ended
+        pass

@@ -235,7 +235,7 @@ def pooled_rows(paths: list[Path]) -> list[dict]:
             key = (row["env"], _scheduler_of(row), row["seed"])
             if {"best", "latest"} <= row["played"].keys() and not _same_search(row, scores, key):
                 played.append({"env": row["env"], "scheduler": key[1], "seed": row["seed"], **row["played"]})
-    return played + [{k: v for k, v in r.items() if k != "best_score"} for r in recorded]
+    return played + recorded
 
 
 def _same_search(row: dict, scores: dict, key: tuple) -> bool:

@@ -592,6 +592,10 @@ def _run_in(cfg: DictConfig, run_dir: Path, settings: str, start: float) -> dict
     return summary
 
 
+class RunDirInUseError(ValueError):
+    """A run refused because another process holds its directory (a refusal, shown as one line like bad input)."""
+
+
 @contextlib.contextmanager
 def run_dir_lock(run_dir: Path):
     """Holds ``run_dir/.lock`` for one run; a second run in the same directory stops with a clear error.
@@ -611,7 +615,7 @@ def run_dir_lock(run_dir: Path):
         except BlockingIOError:
             lock.seek(0)
             holder = lock.read().strip() or "unknown"
-            raise RuntimeError(
+            raise RunDirInUseError(
                 f"{run_dir} is in use by another run (pid {holder}): wait for it to end, or give this run "
                 "another directory"
             ) from None

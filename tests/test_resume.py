@@ -3,6 +3,7 @@
 import contextlib
 import errno
 import json
+import os
 import random
 import shutil
 import signal
@@ -347,6 +348,11 @@ def test_a_kill_inside_a_long_rung_loses_at_most_one_iteration_and_the_run_ends_
 
 def test_a_run_into_a_directory_another_run_holds_stops_before_it_writes(tmp_path):
     with ecode.runner.run_dir_lock(tmp_path):
-        with pytest.raises(RuntimeError, match="is in use by another run"):
+        with pytest.raises(ecode.runner.RunDirInUseError, match="is in use by another run"):
             run(_config(), tmp_path)
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".lock"]  # no checkpoint, no journal
+        assert sorted(p.name for p in tmp_path.iterdir()) == [".lock"]  # no checkpoint, no journal
+        out = cli(f"hydra.run.dir={tmp_path}", *SEARCH)  # the CLI: one line, exit status 2
+    expected = f"ecode: error: {tmp_path} is in use by another run (pid {os.getpid()}): wait for it to end"
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [f"{expected}, or give this run another directory"]
+    assert not (tmp_path / "checkpoint.pt").exists() and not (tmp_path / "trials.jsonl").exists()

@@ -61,12 +61,14 @@ def test_nothing_is_recorded_without_both_policies_or_a_final_return(best, lates
 
 def test_a_second_run_in_the_same_directory_stops_while_the_first_holds_it(tmp_path):
     import os
+    import re
 
-    from ecode.runner import run_dir_lock
+    from ecode.runner import RunDirInUseError, run_dir_lock
 
     with run_dir_lock(tmp_path):
         assert (tmp_path / ".lock").read_text() == str(os.getpid())
-        with pytest.raises(RuntimeError, match=rf"{tmp_path} is in use by another run \(pid {os.getpid()}\)"):
+        message = re.escape(f"{tmp_path} is in use by another run (pid {os.getpid()})")
+        with pytest.raises(RunDirInUseError, match=message):
             with run_dir_lock(tmp_path):
                 pass
     with run_dir_lock(tmp_path):  # released when the first run ended

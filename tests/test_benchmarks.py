@@ -444,3 +444,33 @@ def test_final_policy_switch_rewrites_what_it_can_and_leaves_the_rest_for_a_reru
     assert "In all, 2 of 3 runs switched; 1 left for a rerun." in page
     main(["--switch", str(tmp_path / "table"), "--to", "latest"])  # again: only the one left is listed
     assert "In all, 0 of 1 runs switched; 1 left for a rerun." in capsys.readouterr().out
+
+
+def test_cross_play_replays_each_run_on_its_own_design_and_plays_the_others(tmp_path):
+    from benchmarks.cross_play import cross_rows, load_runs, to_markdown
+    from tests.cli import TINY, cli
+
+    dirs = [tmp_path / "ecode", tmp_path / "hyperband"]
+    for run_dir, scheduler in zip(dirs, ["ecode", "hyperband"]):
+        assert cli("env=cartpole", f"scheduler={scheduler}", f"hydra.run.dir={run_dir}", *TINY).returncode == 0
+    runs = load_runs([str(d) for d in dirs], episodes=2, seed=0)
+    rows = cross_rows(runs, episodes=2, seed=0)
+    assert [(r["policy"], r["design"]) for r in rows] == [
+        ("ecode seed 0", "ecode seed 0"),
+        ("ecode seed 0", "hyperband seed 0"),
+        ("hyperband seed 0", "ecode seed 0"),
+        ("hyperband seed 0", "hyperband seed 0"),
+    ]
+    assert [("final_return_mean" in r) for r in rows] == [True, False, False, True]
+    page = to_markdown(rows, 2, "python -m benchmarks.cross_play ...")
+    assert "| ecode | own design | 1 |" in page and "| hyperband | ecode | 1 |" in page
+
+
+def test_cross_play_refuses_runs_of_several_envs(tmp_path):
+    from benchmarks.cross_play import load_runs
+    from tests.cli import TINY, cli
+
+    for env in ["cartpole", "acrobot"]:
+        assert cli(f"env={env}", f"hydra.run.dir={tmp_path / env}", *TINY).returncode == 0
+    with pytest.raises(SystemExit, match=r"several envs \['acrobot', 'cartpole'\]"):
+        load_runs([str(tmp_path / "cartpole"), str(tmp_path / "acrobot")], episodes=1, seed=0)

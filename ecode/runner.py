@@ -54,6 +54,7 @@ from ecode.checkpoint import (
 )
 from ecode.envs import DesignFailure, env_names, export_design_xml, get_design_space, make_env
 from ecode.envs.mujoco import register_robot, robot_names
+from ecode.heap import frozen_between_groups, release_free_memory
 from ecode.rundata import JOURNAL_FILE
 from ecode.schedulers import steps_per_unit
 from ecode.upn import PPOConfig, PPOTrainer
@@ -511,6 +512,7 @@ class _Search:
             if any(t.trial_id == best_trial.trial_id for t in trials):
                 state.best_weights = state.latest_weights
         save_search(self.run_dir / CHECKPOINT, self.config, scheduler, trainer, state)
+        release_free_memory()  # what the group's env and rollouts left
         for record in records:
             journal_file.write(json.dumps(record) + "\n")
         journal_file.flush()
@@ -526,6 +528,7 @@ class _Search:
         _write_journal(self.run_dir / JOURNAL_FILE, self.state.journal)
         with (
             _sigint_noted() as interrupted,
+            frozen_between_groups(),
             open(self.run_dir / JOURNAL_FILE, "a") as journal_file,
             tqdm(
                 total=int(cfg.budget.total_steps),

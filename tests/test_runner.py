@@ -73,3 +73,17 @@ def test_a_second_run_in_the_same_directory_stops_while_the_first_holds_it(tmp_p
                 pass
     with run_dir_lock(tmp_path):  # released when the first run ended
         pass
+
+
+def test_the_heaps_free_pages_are_released_after_every_trial_group(tmp_path, monkeypatch):
+    import json
+
+    import ecode.runner
+    from tests.cli import TINY, cli
+
+    calls = []
+    monkeypatch.setattr(ecode.runner, "release_free_memory", lambda: calls.append(1) or True)
+    assert cli("env=cartpole", "scheduler=ecode", f"hydra.run.dir={tmp_path}", *TINY).returncode == 0
+    trials = [json.loads(line) for line in (tmp_path / "trials.jsonl").read_text().splitlines()]
+    groups = {(t["bracket"], t["rung"]) for t in trials}  # the shared UPN trains each rung's trials together
+    assert len(calls) == len(groups) > 1

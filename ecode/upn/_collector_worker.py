@@ -19,6 +19,7 @@ from multiprocessing.connection import Connection
 
 import torch
 
+from ecode.heap import release_free_memory
 from ecode.upn.collector import FastCollector, check_fast_collectable
 from ecode.upn.overlap import load_flat_parameters
 
@@ -40,6 +41,7 @@ def serve(conn: Connection) -> None:
             if kind in ("open", "close") and env is not None:
                 env.close()
                 env = collector = batches = None
+                release_free_memory()  # what the closed trial's env left
             value = None
             if kind == "open":
                 env_fn, env_kwargs, actor, collect_kwargs = args

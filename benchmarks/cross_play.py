@@ -20,20 +20,24 @@ import json
 import statistics
 import sys
 from collections import defaultdict
-from pathlib import Path
 
 import torch
 
+from benchmarks import write_result
 from benchmarks.eval_modes import MODES, play
 from ecode.render import load_best_policy
 from ecode.report import mean_se
 
 
 def load_runs(run_dirs: list[str], episodes: int, seed: int) -> list[dict]:
-    """Each run's label, summary, env of its best design and actor; a clear error for runs of other envs."""
+    """Each run's label, summary, env of its best design and actor; a one-line error for a dir that is not a
+    finished run, or for runs of several envs."""
     runs = []
     for run_dir in run_dirs:
-        summary, _, env, actor = load_best_policy(run_dir, num_envs=episodes, seed=seed)
+        try:
+            summary, _, env, actor = load_best_policy(run_dir, num_envs=episodes, seed=seed)
+        except ValueError as err:  # not a finished run of this ecode version
+            raise SystemExit(f"cross_play: {err}") from err
         label = f"{summary['scheduler']} seed {summary['seed']}"
         runs.append({"run": run_dir, "label": label, "summary": summary, "env": env, "actor": actor})
     envs = sorted({r["summary"]["env"] for r in runs})
@@ -129,11 +133,7 @@ def main(argv: list[str] | None = None) -> None:
     command = "python -m benchmarks.cross_play " + " ".join(argv if argv is not None else sys.argv[1:])
     page = to_markdown(rows, args.episodes, command)
     print(page)
-    if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.with_suffix(".json").write_text(json.dumps({"command": command, "rows": rows}, indent=1) + "\n")
-        out.with_suffix(".md").write_text(page)
+    write_result(args.out, command, rows, page)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,8 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
+
+from benchmarks import write_result
 
 MODES = ("kept", "released")
 #: the schedulers that ``--rounds`` applies to
@@ -126,11 +127,7 @@ def main(argv: list[str] | None = None) -> None:
     command = "python -m benchmarks.heap_growth " + " ".join(argv)
     page = to_markdown(rows, command)
     print(page)
-    if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.with_suffix(".json").write_text(json.dumps({"command": command, "rows": rows}, indent=1) + "\n")
-        out.with_suffix(".md").write_text(page)
+    write_result(args.out, command, rows, page)
 
 
 if __name__ == "__main__":

@@ -474,3 +474,10 @@ def test_cross_play_refuses_runs_of_several_envs(tmp_path):
         assert cli(f"env={env}", f"hydra.run.dir={tmp_path / env}", *TINY).returncode == 0
     with pytest.raises(SystemExit, match=r"several envs \['acrobot', 'cartpole'\]"):
         load_runs([str(tmp_path / "cartpole"), str(tmp_path / "acrobot")], episodes=1, seed=0)
+
+
+def test_cross_play_names_a_dir_that_is_not_a_finished_run(tmp_path):
+    from benchmarks.cross_play import load_runs
+
+    with pytest.raises(SystemExit, match=rf"^cross_play: {tmp_path} holds no summary.json"):
+        load_runs([str(tmp_path)], episodes=1, seed=0)

@@ -2,10 +2,11 @@
 
 A search builds and drops a batched env, its specs and rollouts for every trial group. Some of those objects
 sit in reference cycles (TorchRL's specs hold bound methods of themselves), so only the cyclic garbage collector
-frees them, and with a heap of a million long-lived objects (torch, the compiled update) its full collections
-come rarely: over hundreds of groups (a Transform2Act-style or nLimb run, or a multirun's several runs in one
-process) the resident memory kept growing. And glibc's malloc keeps pages it freed for reuse. So after each group
-the run loop and the collector process call :func:`release_free_memory`, inside :func:`frozen_between_groups`.
+frees them, and beside the many long-lived objects of torch and the compiled update its full collections come
+rarely: over hundreds of groups (a Transform2Act-style or nLimb run, or a multirun's several runs in one
+process) the resident memory kept growing. And glibc's malloc keeps pages it freed for reuse. So the run loop calls
+:func:`release_free_memory` after each group, inside :func:`frozen_between_groups`, and the collector process
+after each env it closes.
 """
 
 from __future__ import annotations
@@ -59,7 +60,8 @@ def release_free_memory() -> bool:
 @contextlib.contextmanager
 def frozen_between_groups() -> Iterator[None]:
     """Gives the objects that :func:`release_free_memory` froze inside back to the collector at exit, so that
-    they are collected as usual once they become garbage."""
+    they are collected as usual once they become garbage. A process that does nothing else (the collector
+    process) may call :func:`release_free_memory` without it."""
     try:
         yield
     finally:

@@ -84,6 +84,19 @@ def _advantages(scores: np.ndarray) -> np.ndarray | None:
     return (scores - scores.mean()) / std
 
 
+def gaussian_log_prob_grads(u: np.ndarray, mean: np.ndarray, log_std: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gradients of :func:`gaussian_log_prob` at each ``u`` (``[..., dim]``): ``(d/d mean, d/d log_std)``, per dim.
+
+    Examples:
+        >>> d_mean, d_log_std = gaussian_log_prob_grads(np.array([1.0]), np.zeros(1), np.zeros(1))
+        >>> float(d_mean[0]), float(d_log_std[0])
+        (1.0, 0.0)
+    """
+    inv_var = np.exp(-2 * log_std)
+    diff = u - mean
+    return diff * inv_var, diff * diff * inv_var - 1.0
+
+
 def gaussian_log_prob(u: np.ndarray, mean: np.ndarray, log_std: np.ndarray) -> np.ndarray:
     """Log-density of ``u`` (``[..., dim]``) under a diagonal Gaussian of ``mean`` and ``log_std``, summed over dims.
 
@@ -103,6 +116,9 @@ class DesignDistributionSearch(Scheduler):
 
     Args:
         space: duck-typed design space (``.names``, ``.low``, ``.high``).
+        init_std: initial std of the distribution (of each component), in the normalised box (width 2).
+        min_std: the std never shrinks below this.
+        lr: Adam step size on the distribution's means and log-stds.
         designs_per_round: designs drawn (and trained together) per round.
         resource: resource units of each trial.
         rounds: rounds of draws before the mode's trial; default: about
@@ -124,6 +140,9 @@ class DesignDistributionSearch(Scheduler):
     def __init__(
         self,
         space: Any,
+        init_std: float = 0.5,
+        min_std: float = 0.05,
+        lr: float = 0.05,
         designs_per_round: int = 8,
         resource: int = 1,
         rounds: int | None = None,
@@ -131,6 +150,9 @@ class DesignDistributionSearch(Scheduler):
         eta: int = 3,
         seed: int = 0,
     ) -> None:
+        self.init_std = check_float(init_std, "init_std", 0.0)
+        self.min_std = check_float(min_std, "min_std", 0.0)
+        self.lr = check_float(lr, "lr", 0.0)
         self.designs_per_round = check_int(designs_per_round, "designs_per_round", 2)
         self.resource = check_int(resource, "resource", 1)
         if rounds is None:
@@ -168,7 +190,8 @@ class DesignDistributionSearch(Scheduler):
     # -- state --------------------------------------------------------------------
     def _config(self) -> dict[str, Any]:
         config = super()._config()
-        config["distribution"] = self._hyperparameters()
+        shared = {"init_std": self.init_std, "min_std": self.min_std, "lr": self.lr}
+        config["distribution"] = {**self._hyperparameters(), **shared}
         return config
 
     def state_dict(self) -> dict[str, Any]:
@@ -228,11 +251,9 @@ class NLimb(DesignDistributionSearch):
     Args:
         space: duck-typed design space (``.names``, ``.low``, ``.high``).
         components: initial mixture components (a power of two works best).
-        init_std: initial std of each component, in the normalised box (width 2).
-        min_std: the std never shrinks below this.
-        lr: Adam step size on the means and log-stds.
-        designs_per_round, resource, rounds, max_resource, eta, seed: see
-            :class:`DesignDistributionSearch`.
+        **search: :class:`DesignDistributionSearch`'s arguments (``init_std``,
+            ``min_std``, ``lr``, ``designs_per_round``, ``resource``, ``rounds``,
+            ``max_resource``, ``eta``, ``seed``).
 
     Examples:
         >>> from types import SimpleNamespace
@@ -245,25 +266,9 @@ class NLimb(DesignDistributionSearch):
         (True, 321)
     """
 
-    def __init__(
-        self,
-        space: Any,
-        components: int = 4,
-        init_std: float = 0.5,
-        min_std: float = 0.05,
-        lr: float = 0.05,
-        designs_per_round: int = 8,
-        resource: int = 1,
-        rounds: int | None = None,
-        max_resource: int = 27,
-        eta: int = 3,
-        seed: int = 0,
-    ) -> None:
+    def __init__(self, space: Any, components: int = 4, **search: Any) -> None:
         self.components = check_int(components, "components", 1)
-        self.init_std = check_float(init_std, "init_std", 0.0)
-        self.min_std = check_float(min_std, "min_std", 0.0)
-        self.lr = check_float(lr, "lr", 0.0)
-        super().__init__(space, designs_per_round, resource, rounds, max_resource, eta, seed)
+        super().__init__(space, **search)
         self.prune_every = max(1, self.rounds // (math.ceil(math.log2(self.components)) + 1))
 
     def _init_distribution(self, dim: int, rng: np.random.Generator) -> None:
@@ -288,10 +293,9 @@ class NLimb(DesignDistributionSearch):
         grads = {"means": np.zeros_like(self._means), "log_stds": np.zeros_like(self._log_stds)}
         finite = np.where(np.isfinite(scores), scores, np.nan)
         for (u, c), a, s in zip(draws, advantages, finite):
-            inv_var = np.exp(-2 * self._log_stds[c])
-            diff = u - self._means[c]
-            grads["means"][c] += a * diff * inv_var / len(draws)
-            grads["log_stds"][c] += a * (diff * diff * inv_var - 1.0) / len(draws)
+            d_mean, d_log_std = gaussian_log_prob_grads(u, self._means[c], self._log_stds[c])
+            grads["means"][c] += a * d_mean / len(draws)
+            grads["log_stds"][c] += a * d_log_std / len(draws)
             if not np.isnan(s):
                 self._score_sum[c] += s
                 self._score_count[c] += 1
@@ -327,9 +331,6 @@ class NLimb(DesignDistributionSearch):
         return {
             "kind": "nlimb",
             "components": self.components,
-            "init_std": self.init_std,
-            "min_std": self.min_std,
-            "lr": self.lr,
         }
 
     def _dist_state(self) -> dict[str, Any]:
@@ -367,13 +368,11 @@ class Transform2ActDesign(DesignDistributionSearch):
 
     Args:
         space: duck-typed design space (``.names``, ``.low``, ``.high``).
-        init_std: initial std, in the normalised box (width 2); the mean starts at the box centre.
-        min_std: the std never shrinks below this.
-        lr: Adam step size on ``μ`` and ``log σ``.
         ppo_epochs: Adam steps per round on the round's draws.
         clip_epsilon: PPO's ratio clip ``ε``.
-        designs_per_round, resource, rounds, max_resource, eta, seed: see
-            :class:`DesignDistributionSearch`.
+        **search: :class:`DesignDistributionSearch`'s arguments (``init_std``,
+            ``min_std``, ``lr``, ``designs_per_round``, ``resource``, ``rounds``,
+            ``max_resource``, ``eta``, ``seed``); the mean starts at the box centre.
 
     Examples:
         >>> from types import SimpleNamespace
@@ -386,27 +385,10 @@ class Transform2ActDesign(DesignDistributionSearch):
         True
     """
 
-    def __init__(
-        self,
-        space: Any,
-        init_std: float = 0.5,
-        min_std: float = 0.05,
-        lr: float = 0.05,
-        ppo_epochs: int = 10,
-        clip_epsilon: float = 0.2,
-        designs_per_round: int = 8,
-        resource: int = 1,
-        rounds: int | None = None,
-        max_resource: int = 27,
-        eta: int = 3,
-        seed: int = 0,
-    ) -> None:
-        self.init_std = check_float(init_std, "init_std", 0.0)
-        self.min_std = check_float(min_std, "min_std", 0.0)
-        self.lr = check_float(lr, "lr", 0.0)
+    def __init__(self, space: Any, ppo_epochs: int = 10, clip_epsilon: float = 0.2, **search: Any) -> None:
         self.ppo_epochs = check_int(ppo_epochs, "ppo_epochs", 1)
         self.clip_epsilon = check_float(clip_epsilon, "clip_epsilon", 0.0, 1.0)
-        super().__init__(space, designs_per_round, resource, rounds, max_resource, eta, seed)
+        super().__init__(space, **search)
 
     def _init_distribution(self, dim: int, rng: np.random.Generator) -> None:
         self._mean = np.zeros(dim)
@@ -427,12 +409,8 @@ class Transform2ActDesign(DesignDistributionSearch):
             # the clipped term has no gradient where it is the smaller one
             live = np.where(advantages >= 0, ratio < 1 + eps, ratio > 1 - eps)
             weight = (live * ratio * advantages)[:, None] / len(u)  # d(ρA)/dθ = ρA ∇ log π
-            inv_var = np.exp(-2 * params["log_std"])
-            diff = u - params["mean"]
-            grads = {
-                "mean": (weight * diff * inv_var).sum(0),
-                "log_std": (weight * (diff * diff * inv_var - 1.0)).sum(0),
-            }
+            d_mean, d_log_std = gaussian_log_prob_grads(u, params["mean"], params["log_std"])
+            grads = {"mean": (weight * d_mean).sum(0), "log_std": (weight * d_log_std).sum(0)}
             self._adam.ascend(params, grads)
             params["log_std"] = np.maximum(params["log_std"], math.log(self.min_std))
         self._mean, self._log_std = params["mean"], params["log_std"]
@@ -443,9 +421,6 @@ class Transform2ActDesign(DesignDistributionSearch):
     def _hyperparameters(self) -> dict[str, Any]:
         return {
             "kind": "transform2act",
-            "init_std": self.init_std,
-            "min_std": self.min_std,
-            "lr": self.lr,
             "ppo_epochs": self.ppo_epochs,
             "clip_epsilon": self.clip_epsilon,
         }

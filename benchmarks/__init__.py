@@ -6,12 +6,14 @@ import json
 from pathlib import Path
 
 
-def write_result(out: str | None, command: str, rows: list[dict], page: str) -> None:
-    """Writes ``<out>.json`` (the command and its rows) and ``<out>.md`` (the page), making their folder; with no
-    ``out``, nothing."""
+def write_result(out: str | Path | None, page: str, data: dict) -> None:
+    """Writes ``<out>.json`` (``data``: the command, the rows, whatever else the page is made from) and ``<out>.md``
+    (the page), making their folder; with no ``out``, nothing. A ``.json`` or ``.md`` ending of ``out`` is dropped."""
     if not out:
         return
     stem = Path(out)
+    if stem.suffix in (".json", ".md"):
+        stem = stem.with_suffix("")
     stem.parent.mkdir(parents=True, exist_ok=True)
-    stem.with_suffix(".json").write_text(json.dumps({"command": command, "rows": rows}, indent=1) + "\n")
-    stem.with_suffix(".md").write_text(page)
+    Path(f"{stem}.json").write_text(json.dumps(data, indent=1) + "\n")
+    Path(f"{stem}.md").write_text(page)

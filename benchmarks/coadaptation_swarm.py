@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib.util
-import json
 import os
 import shlex
 import statistics
@@ -38,6 +37,7 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
+from benchmarks import write_result
 from benchmarks.throughput import ROOT
 from ecode.report import mean_se
 from ecode.rundata import JOURNAL_FILE, read_trials
@@ -222,12 +222,9 @@ def main(argv: list[str] | None = None) -> None:
         if (problem := run_dir_problem(Path(run))) is not None:
             parser.error(f"--runs {run}: {problem}")
     torch.set_num_threads(1)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     command = shlex.join(["python", "-m", "benchmarks.coadaptation_swarm", *(sys.argv[1:] if argv is None else argv)])
     runs = [measure_run(Path(run), args.seeds) for run in args.runs]
-    out.with_suffix(".json").write_text(json.dumps({"command": command, "runs": runs}, indent=1) + "\n")
-    out.with_suffix(".md").write_text(to_markdown(runs, args.seeds, command))
+    write_result(args.out, to_markdown(runs, args.seeds, command), {"command": command, "runs": runs})
 
 
 if __name__ == "__main__":

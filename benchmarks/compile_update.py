@@ -30,6 +30,7 @@ from pathlib import Path
 
 import torch
 
+from benchmarks import write_result
 from benchmarks.throughput import make_env_kwargs, minibatch_steps, ppo_config
 from ecode.envs import get_design_space, make_env
 from ecode.upn import PPOTrainer
@@ -126,9 +127,8 @@ def main() -> None:
             f"| {r['env']} | {r['mode']} | {r['trial']} | {r['wall_s']:.1f} | {r['update_s']:.1f} | "
             f"{r['steps_per_s']:,.0f} | {r['update_ms_per_minibatch']:.2f} | {r['score']:.1f} |"
         )
-    Path(args.out + ".md").write_text("\n".join(lines) + "\n")
-    Path(args.out + ".json").write_text(
-        json.dumps({"machine": machine, "args": vars(args), "summary": summary, "trials": rows}, indent=2) + "\n"
+    write_result(
+        args.out, "\n".join(lines) + "\n", {"machine": machine, "args": vars(args), "summary": summary, "trials": rows}
     )
     print("\n".join(lines))
 

@@ -133,7 +133,7 @@ def main(argv: list[str] | None = None) -> None:
     command = "python -m benchmarks.cross_play " + " ".join(argv if argv is not None else sys.argv[1:])
     page = to_markdown(rows, args.episodes, command)
     print(page)
-    write_result(args.out, command, rows, page)
+    write_result(args.out, page, {"command": command, "rows": rows})
 
 
 if __name__ == "__main__":

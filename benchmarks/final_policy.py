@@ -44,6 +44,7 @@ from pathlib import Path
 
 import torch
 
+from benchmarks import write_result
 from benchmarks.eval_modes import MODES, last_weights, play
 from ecode.checkpoint import load_checkpoint
 from ecode.render import load_best_policy
@@ -515,12 +516,7 @@ def main(argv: list[str] | None = None) -> None:
     command = _command(argv)
     text = to_markdown(trials, played, args.episodes, command)
     print(text)
-    if args.out:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.with_suffix(".md").write_text(text)
-        data = {"command": command, "trials": trials, "played": played}
-        out.with_suffix(".json").write_text(json.dumps(data, indent=2) + "\n")
+    write_result(args.out, text, {"command": command, "trials": trials, "played": played})
 
 
 if __name__ == "__main__":

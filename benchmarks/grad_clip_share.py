@@ -24,10 +24,10 @@ import json
 import shlex
 import statistics
 import sys
-from pathlib import Path
 
 import torch
 
+from benchmarks import write_result
 from benchmarks.sample_efficiency import label_of
 from benchmarks.throughput import ROOT, default_settings
 from ecode.envs import get_design_space, make_env
@@ -144,16 +144,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "grad_clip_share"))
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     command = shlex.join(["python", "-m", "benchmarks.grad_clip_share", *(sys.argv[1:] if argv is None else argv)])
     results = {}
     for setting in args.settings:
         label = label_of(setting)
         results[label] = summarize(measure(args.env, setting, args.seed, args.steps))
         print(label, results[label][-1], flush=True)
-    out.with_suffix(".json").write_text(json.dumps(results, indent=1) + "\n")
-    out.with_suffix(".md").write_text(to_markdown(results, args.env, args.steps, args.seed, command))
+    write_result(args.out, to_markdown(results, args.env, args.steps, args.seed, command), results)
 
 
 if __name__ == "__main__":

@@ -127,7 +127,7 @@ def main(argv: list[str] | None = None) -> None:
     command = "python -m benchmarks.heap_growth " + " ".join(argv)
     page = to_markdown(rows, command)
     print(page)
-    write_result(args.out, command, rows, page)
+    write_result(args.out, page, {"command": command, "rows": rows})
 
 
 if __name__ == "__main__":

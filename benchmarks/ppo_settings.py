@@ -32,6 +32,7 @@ from pathlib import Path
 
 import torch
 
+from benchmarks import write_result
 from benchmarks.throughput import ppo_config
 from ecode.envs import get_design_space, make_env
 from ecode.upn import PPOTrainer
@@ -111,10 +112,6 @@ def main() -> None:
     )
     if args.settings is not SETTINGS:
         command += " --settings " + " ".join(f"'{json.dumps(setting)}'" for setting in args.settings)
-    out = Path(args.out)
-    out.with_suffix(".json").write_text(
-        json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2) + "\n"
-    )
     lines = [
         f"# PPO update settings on {args.env} (default design, {args.steps:,} steps per seed)",
         "",
@@ -137,7 +134,7 @@ def main() -> None:
         lines.append(
             "- " + ", ".join(f"{k}={str(r[k]).lower()}" for k in keys) + ": " + " ".join(f"{x:.0f}" for x in r["curve"])
         )
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    write_result(args.out, "\n".join(lines) + "\n", {"machine": machine, "command": command, "rows": rows})
 
 
 if __name__ == "__main__":

@@ -23,7 +23,6 @@ deterministic return over those rows.
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import statistics
 import sys
@@ -33,6 +32,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 from scipy.stats import spearmanr
 
+from benchmarks import write_result
 from benchmarks.final_policy import load_trials
 from benchmarks.sample_efficiency import load_rows
 from ecode.rundata import JOURNAL_FILE, read_trials
@@ -156,11 +156,8 @@ def main(argv: list[str] | None = None) -> None:
     rows = summarize(runs)
     fixed = fixed_design_rows([Path(p) for p in args.fixed])
     command = shlex.join(["python", "-m", "benchmarks.promotion_score", *(sys.argv[1:] if argv is None else argv)])
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps({"command": command, "rows": rows, "fixed": fixed}, indent=1) + "\n")
     text = to_markdown(rows, fixed, command)
-    out.with_suffix(".md").write_text(text)
+    write_result(args.out, text, {"command": command, "rows": rows, "fixed": fixed})
     print(text)
 
 

@@ -29,10 +29,10 @@ import os
 import platform
 import statistics
 import time
-from pathlib import Path
 
 import torch
 
+from benchmarks import write_result
 from benchmarks.throughput import GYM_IDS, ROOT, default_settings, make_env_kwargs, ppo_config, sb3_rate
 from ecode.envs import get_design_space, make_env
 from ecode.upn import PPOTrainer
@@ -105,11 +105,6 @@ def main() -> None:
         f"python -m benchmarks.sb3_ratio --envs {' '.join(args.envs)} --pairs {args.pairs} "
         f"--ppo-steps {args.ppo_steps} --sb3-steps {args.sb3_steps}"
     )
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(
-        json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2) + "\n"
-    )
     lines = [
         "# ecode PPO (each env's defaults) against Stable-Baselines3 PPO, in alternation",
         "",
@@ -151,7 +146,7 @@ def main() -> None:
             f"{min(ratios):.2f}-{max(ratios):.2f} | {statistics.median(ceilings):.2f} | "
             f"{min(ceilings):.2f}-{max(ceilings):.2f} |"
         )
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    write_result(args.out, "\n".join(lines) + "\n", {"machine": machine, "command": command, "rows": rows})
 
 
 def _rate(result) -> float:

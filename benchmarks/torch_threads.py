@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import platform
 import warnings
@@ -24,6 +23,7 @@ from pathlib import Path
 
 import torch
 
+from benchmarks import write_result
 from benchmarks.throughput import make_env_kwargs, ppo_config, ppo_rate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -63,7 +63,6 @@ def main() -> None:
             f"--repeats {args.repeats}",
         ]
     )
-    Path(args.out + ".json").write_text(json.dumps({"machine": machine, "command": command, "rows": rows}, indent=2))
     head = " | ".join(f"{n} thread{'s' * (n > 1)}" for n in args.threads)
     lines = [
         "# PPO env steps/s against torch threads\n",
@@ -77,7 +76,7 @@ def main() -> None:
         lines.append(
             f"| {row['env']} | " + " | ".join(f"{r:,.0f}" for r in rates) + f" | {rates[0] / rates[-1]:.2f}× |"
         )
-    Path(args.out + ".md").write_text("\n".join(lines) + "\n")
+    write_result(args.out, "\n".join(lines) + "\n", {"machine": machine, "command": command, "rows": rows})
 
 
 if __name__ == "__main__":

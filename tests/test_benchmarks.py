@@ -481,3 +481,13 @@ def test_cross_play_names_a_dir_that_is_not_a_finished_run(tmp_path):
 
     with pytest.raises(SystemExit, match=rf"^cross_play: {tmp_path} holds no summary.json"):
         load_runs([str(tmp_path)], episodes=1, seed=0)
+
+
+def test_write_result_writes_the_data_and_the_page_beside_each_other(tmp_path):
+    from benchmarks import write_result
+
+    write_result(tmp_path / "deep" / "name.md", "# page\n", {"command": "python -m x", "rows": [{"a": 1}]})
+    assert json.loads((tmp_path / "deep" / "name.json").read_text()) == {"command": "python -m x", "rows": [{"a": 1}]}
+    assert (tmp_path / "deep" / "name.md").read_text() == "# page\n"
+    write_result(None, "# nothing\n", {})  # no --out: the command only prints
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["deep", "name.json", "name.md"]

@@ -1,7 +1,8 @@
 """The paper's tables at today's defaults: run their sweeps, collect the runs, write their docs pages.
 
 Usage:
-    python -m benchmarks.paper TABLE [--report-only] [--dry-run] [--envs ENV ...] [--extra OVERRIDE ...]
+    python -m benchmarks.paper TABLE [--report-only] [--dry-run] [--envs ENV ...] [--schedulers NAME ...]
+                                     [--extra OVERRIDE ...] [--last-start HH:MM]
 
 TABLE is one of ``table2`` (final return of six methods on six envs, with the
 paper's claims tested, and Table 4's wall times), ``table3`` (CartPole's pole
@@ -19,8 +20,13 @@ from that data by ``python -m ecode.report``. ``--report-only`` skips the
 sweeps and remakes the page from the runs finished so far; ``--extra`` adds
 overrides to every run (``env.nthread=1`` while other work shares the cores;
 only overrides that change speed, never numbers, keep the runs comparable);
-``--envs`` runs just those envs' runs, so that two commands can share a
-table's runs between them, each on its own cores.
+``--envs`` and ``--schedulers`` run just those envs' or methods' runs, so that
+two commands can share a table's runs between them, each on its own cores.
+Each run is its own ``ecode.train`` command, so that a run that fails stops
+only itself and ``--last-start`` (a time of day, or a date and time) can
+stop the sweeps between runs: no run starts after it, and the runs started
+before it run to their end (a machine lent until a set time ends its
+sweeps with whole runs).
 ``table2`` also rewrites the README's headline table from its data.
 """
 
@@ -33,6 +39,7 @@ import re
 import shlex
 import subprocess
 import sys
+from datetime import date, datetime, time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -149,15 +156,22 @@ def collected_runs(table: str) -> set[tuple[str, str, int, str]]:
     return {(run["env"], run["scheduler"], run["seed"], run.get("settings") or "") for run in runs if is_current(run)}
 
 
-def pending_sweeps(sweep: str, collected: set[tuple[str, str, int, str]], envs: list[str] | None = None) -> list[str]:
+def pending_sweeps(
+    sweep: str,
+    collected: set[tuple[str, str, int, str]],
+    envs: list[str] | None = None,
+    schedulers: list[str] | None = None,
+) -> list[str]:
     """``sweep`` split into one sweep per env and scheduler, over just the seeds not in ``collected`` (and just
-    the envs in ``envs``, if given).
+    the envs in ``envs`` and the schedulers in ``schedulers``, if given).
 
     Examples:
         >>> pending_sweeps("env=a,b scheduler=x seed=range(0,3)", {("a", "x", 0, ""), ("a", "x", 2, "")})
         ['env=a scheduler=x seed=1', 'env=b scheduler=x seed=0,1,2']
         >>> pending_sweeps("env=a,b scheduler=x seed=range(0,1)", set(), envs=["b"])
         ['env=b scheduler=x seed=0']
+        >>> pending_sweeps("env=a scheduler=x,y seed=range(0,1)", set(), schedulers=["y"])
+        ['env=a scheduler=y seed=0']
         >>> pending_sweeps("env=a scheduler=x seed=range(0,1) ppo.lr=0.1", {("a", "x", 0, "ppo.lr=0.1")})
         []
     """
@@ -170,12 +184,41 @@ def pending_sweeps(sweep: str, collected: set[tuple[str, str, int, str]], envs: 
     settings = settings_dirname(rest)
     pending = []
     for env in [env for env in parts["env"].split(",") if envs is None or env in envs]:
-        for scheduler in parts["scheduler"].split(","):
+        for scheduler in [s for s in parts["scheduler"].split(",") if schedulers is None or s in schedulers]:
             seeds = [s for s in sweep_seeds(parts["seed"]) if (env, scheduler, s, settings) not in collected]
             if seeds:
                 args = [f"env={env}", f"scheduler={scheduler}", "seed=" + ",".join(map(str, seeds)), *rest]
                 pending.append(shlex.join(args))
     return pending
+
+
+def single_runs(sweep: str) -> list[str]:
+    """A pending sweep (:func:`pending_sweeps`) as one sweep per seed.
+
+    Examples:
+        >>> single_runs("env=a scheduler=x seed=1,3 ppo.lr=0.1")
+        ['env=a scheduler=x seed=1 ppo.lr=0.1', 'env=a scheduler=x seed=3 ppo.lr=0.1']
+    """
+    args = shlex.split(sweep)
+    at = next(i for i, arg in enumerate(args) if arg.startswith("seed="))
+    return [shlex.join([*args[:at], f"seed={seed}", *args[at + 1 :]]) for seed in sweep_seeds(args[at][5:])]
+
+
+def last_start_time(value: str) -> datetime:
+    """``--last-start``'s time: ``HH:MM`` (today, on this machine's clock) or an ISO date and time.
+
+    Examples:
+        >>> last_start_time("2026-12-24T21:30")
+        datetime.datetime(2026, 12, 24, 21, 30)
+    """
+    try:
+        if re.fullmatch(r"\d{1,2}:\d{2}", value):
+            return datetime.combine(date.today(), time.fromisoformat(value.zfill(5)))
+        return datetime.fromisoformat(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{value!r} is neither HH:MM nor an ISO date and time such as 2026-12-24T21:30"
+        ) from None
 
 
 def report_command(table: str) -> list[str]:
@@ -229,23 +272,43 @@ def write_headline() -> None:
     README.write_text(f"{head}{start}\n{table}\n{end}{rest.split(end, 1)[1]}")
 
 
+def run_sweeps(args: argparse.Namespace) -> None:
+    """Runs the pending runs of ``args.table``'s sweeps one command each, remaking the page after each sweep that
+    ran any; stops before the first run that would start after ``args.last_start``."""
+    for sweep in TABLES[args.table]["sweeps"]:
+        pending = pending_sweeps(sweep, collected_runs(args.table), args.envs, args.schedulers)
+        runs = [run for part in pending for run in single_runs(part)]
+        for done, run in enumerate(runs):
+            if args.last_start is not None and datetime.now() > args.last_start:
+                print(f"past --last-start {args.last_start}: {run} and the runs after it not started", flush=True)
+                if done:
+                    run_step(report_command(args.table), args.dry_run)
+                return
+            # a run that stops on its error still leaves the other runs to run and collect
+            run_step(sweep_command(args.table, run, args.extra), args.dry_run, check=False)
+        if runs:
+            run_step(report_command(args.table), args.dry_run)  # the page from the runs finished so far
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.paper", description=__doc__.split("\n\n")[0])
     parser.add_argument("table", choices=sorted(TABLES))
     parser.add_argument("--report-only", action="store_true", help="remake the page from the runs finished so far")
     parser.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     parser.add_argument("--envs", nargs="*", default=None, help="run just these envs' runs")
+    parser.add_argument("--schedulers", nargs="*", default=None, help="run just these schedulers' runs")
     parser.add_argument("--extra", nargs="*", default=[], help="overrides added to every run (speed only)")
+    parser.add_argument(
+        "--last-start",
+        type=last_start_time,
+        default=None,
+        help="start no run after this time (HH:MM today, or 2026-12-24T21:30); runs already started finish",
+    )
     args = parser.parse_args(argv)
-    for sweep in [] if args.report_only else TABLES[args.table]["sweeps"]:
-        pending = pending_sweeps(sweep, collected_runs(args.table), args.envs)
-        for part in pending:
-            # a sweep that stops on a run's error still leaves its finished runs to collect
-            run_step(sweep_command(args.table, part, args.extra), args.dry_run, check=False)
-        if pending:
-            run_step(report_command(args.table), args.dry_run)  # the page from the runs finished so far
     if args.report_only:
         run_step(report_command(args.table), args.dry_run)
+    else:
+        run_sweeps(args)
     if args.table == "table2" and not args.dry_run:
         write_headline()
 

@@ -491,3 +491,25 @@ def test_write_result_writes_the_data_and_the_page_beside_each_other(tmp_path):
     assert (tmp_path / "deep" / "name.md").read_text() == "# page\n"
     write_result(None, "# nothing\n", {})  # no --out: the command only prints
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["deep", "name.json", "name.md"]
+
+
+def test_paper_sweeps_run_one_command_a_run_and_start_none_after_last_start(tmp_path, monkeypatch):
+    import argparse
+    from datetime import datetime, timedelta
+
+    from benchmarks import paper
+
+    monkeypatch.setattr(paper, "ROOT", tmp_path)  # nothing collected: every run is pending
+    steps = []
+    monkeypatch.setattr(paper, "run_step", lambda command, dry_run, check=True: steps.append(command))
+    args = argparse.Namespace(table="scalability", envs=None, schedulers=["hyperband"], extra=["x=1"], dry_run=True)
+    paper.run_sweeps(argparse.Namespace(**vars(args), last_start=datetime.now() + timedelta(days=1)))
+    runs = [
+        paper.sweep_command("scalability", f"env=max_humanoid scheduler=hyperband seed={s}", ["x=1"]) for s in range(3)
+    ]
+    assert steps == [*runs, paper.report_command("scalability")]
+    steps.clear()
+    paper.run_sweeps(argparse.Namespace(**vars(args), last_start=datetime.now() - timedelta(minutes=1)))
+    assert steps == []  # past the last start: no run, and no page to remake
+    with pytest.raises(SystemExit):
+        paper.main(["scalability", "--dry-run", "--last-start", "25:00"])

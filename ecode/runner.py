@@ -547,6 +547,24 @@ class _Search:
         self.bar = None
 
 
+def check_run_settings(cfg: DictConfig) -> None:
+    """Raises ValueError with one line naming the bad key if a run-level setting is out of its range, before any
+    work (the env's, the scheduler's and PPO's settings are checked where they are built)."""
+    if cfg.final_policy not in FINAL_POLICIES:
+        raise ValueError(f"final_policy={cfg.final_policy!r} is invalid: choose from {', '.join(FINAL_POLICIES)}")
+    if not cfg.checkpoint_interval_s >= 0:
+        raise ValueError(
+            f"checkpoint_interval_s={cfg.checkpoint_interval_s} is invalid: must be seconds >= 0 "
+            "(0: after every PPO iteration)"
+        )
+    if not 0 <= cfg.seed < 2**32:  # numpy's and torch's seeds
+        raise ValueError(f"seed={cfg.seed} is invalid: must be an integer in [0, 2**32 - 1]")
+    if cfg.torch_threads < 1:
+        raise ValueError(f"torch_threads={cfg.torch_threads} is invalid: must be an integer >= 1")
+    if cfg.final_eval_episodes < 1:
+        raise ValueError(f"final_eval_episodes={cfg.final_eval_episodes} is invalid: must be an integer >= 1")
+
+
 def run(cfg: DictConfig, run_dir: str | Path, settings: str = "") -> dict:
     """Run one co-design search and write its results to ``run_dir``; returns the summary.
 
@@ -562,13 +580,7 @@ def run(cfg: DictConfig, run_dir: str | Path, settings: str = "") -> dict:
     with TorchRL's collector (``ppo.collector=torchrl``) checkpoint only at their end.
     """
     start = time.perf_counter()
-    if cfg.final_policy not in FINAL_POLICIES:
-        raise ValueError(f"final_policy={cfg.final_policy!r} is invalid: choose from {', '.join(FINAL_POLICIES)}")
-    if not cfg.checkpoint_interval_s >= 0:
-        raise ValueError(
-            f"checkpoint_interval_s={cfg.checkpoint_interval_s} is invalid: must be seconds >= 0 "
-            "(0: after every PPO iteration)"
-        )
+    check_run_settings(cfg)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     with run_dir_lock(run_dir):

@@ -28,7 +28,7 @@ For each env, in one run on this machine, it measures (env steps per second):
   (``pip install -e ".[bench]"``); skipped otherwise.
 
 Writes ``<out>.json`` and ``<out>.md`` with the ratios ecode/SB3 and ecode/physics and, for the env's
-defaults, issue 4's targets and whether this run met them.
+defaults, ecode's throughput targets (TARGETS) and whether this run met them.
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ def make_env_kwargs(env: str, backend: str = "batched", nthread: int = 1) -> dic
     return {"backend": backend, "nthread": nthread} if backend == "batched" else {"backend": backend}
 
 
-# Issue 4's end-to-end PPO targets on this 2-core machine: env steps/s, and for Hopper also the multiple of SB3's
+# ecode's end-to-end PPO targets on a 2-core machine: env steps/s, and for Hopper also the multiple of SB3's
 # rate and the share of the 2-core physics limit.
 TARGETS = {
     "cartpole": {"steps_per_s": 70_000},
@@ -109,7 +109,7 @@ def default_settings(env: str, backend: str = "batched") -> tuple[PPOConfig, dic
 
 
 def targets_met(env: str, rate: float, vs_sb3: float | None, vs_physics: float | None) -> bool | None:
-    """Whether a rate meets issue 4's targets for ``env`` (None: no target, or SB3 not measured)."""
+    """Whether a rate meets ecode's throughput targets for ``env`` (None: no target, or SB3 not measured)."""
     target = TARGETS.get(env)
     if target is None or ("vs_sb3" in target and vs_sb3 is None):
         return None
@@ -446,9 +446,9 @@ def main() -> None:
     lines += [
         "",
         "The env's defaults (what `python -m ecode.train env=<env>` runs: `conf/ppo/<env>.yaml`, "
-        "`conf/env/<env>.yaml`'s `nthread`) against issue 4's end-to-end targets:",
+        "`conf/env/<env>.yaml`'s `nthread`) against ecode's end-to-end targets:",
         "",
-        "| env | defaults | ecode PPO, defaults | / SB3 PPO | / physics 2 cores | target (issue 4) | met |",
+        "| env | defaults | ecode PPO, defaults | / SB3 PPO | / physics 2 cores | target | met |",
         "|---|---|---|---|---|---|---|",
     ]
     for r in rows:

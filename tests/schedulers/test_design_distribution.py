@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ecode.schedulers import NLimb, Transform2ActDesign
-from ecode.schedulers.design_distribution import gaussian_log_prob
+from ecode.schedulers.design_distribution import gaussian_log_prob, gaussian_log_prob_grads
 from tests.schedulers._helpers import SPACE, run, score_of
 
 KINDS = (NLimb, Transform2ActDesign)
@@ -141,3 +141,20 @@ def test_kind_specific_bad_settings():
         Transform2ActDesign(SPACE, clip_epsilon=1.5)
     with pytest.raises(ValueError, match="ppo_epochs=0 is invalid"):
         Transform2ActDesign(SPACE, ppo_epochs=0)
+
+
+def test_log_prob_gradients_match_finite_differences():
+    rng = np.random.default_rng(0)
+    u, mean, log_std = rng.normal(size=(5, 3)), rng.normal(size=3), rng.normal(size=3) * 0.3
+    d_mean, d_log_std = gaussian_log_prob_grads(u, mean, log_std)
+    eps = 1e-6
+    for i in range(3):
+        step = np.eye(3)[i] * eps
+        numeric_mean = (gaussian_log_prob(u, mean + step, log_std) - gaussian_log_prob(u, mean - step, log_std)) / (
+            2 * eps
+        )
+        numeric_std = (gaussian_log_prob(u, mean, log_std + step) - gaussian_log_prob(u, mean, log_std - step)) / (
+            2 * eps
+        )
+        np.testing.assert_allclose(d_mean[:, i], numeric_mean, rtol=1e-5, atol=1e-7)
+        np.testing.assert_allclose(d_log_std[:, i], numeric_std, rtol=1e-5, atol=1e-7)

@@ -205,7 +205,8 @@ def single_runs(sweep: str) -> list[str]:
 
 
 def last_start_time(value: str) -> datetime:
-    """``--last-start``'s time: ``HH:MM`` (today, on this machine's clock) or an ISO date and time.
+    """``--last-start``'s time: ``HH:MM`` (today, on this machine's clock) or an ISO date and time; one with a
+    UTC offset becomes this machine's local time, as :func:`run_sweeps` compares it with ``datetime.now()``.
 
     Examples:
         >>> last_start_time("2026-12-24T21:30")
@@ -214,7 +215,8 @@ def last_start_time(value: str) -> datetime:
     try:
         if re.fullmatch(r"\d{1,2}:\d{2}", value):
             return datetime.combine(date.today(), time.fromisoformat(value.zfill(5)))
-        return datetime.fromisoformat(value)
+        moment = datetime.fromisoformat(value)
+        return moment if moment.tzinfo is None else moment.astimezone().replace(tzinfo=None)
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"{value!r} is neither HH:MM nor an ISO date and time such as 2026-12-24T21:30"

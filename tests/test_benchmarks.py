@@ -495,7 +495,7 @@ def test_write_result_writes_the_data_and_the_page_beside_each_other(tmp_path):
 
 def test_paper_sweeps_run_one_command_a_run_and_start_none_after_last_start(tmp_path, monkeypatch):
     import argparse
-    from datetime import datetime, timedelta
+    from datetime import datetime, timedelta, timezone
 
     from benchmarks import paper
 
@@ -513,3 +513,7 @@ def test_paper_sweeps_run_one_command_a_run_and_start_none_after_last_start(tmp_
     assert steps == []  # past the last start: no run, and no page to remake
     with pytest.raises(SystemExit):
         paper.main(["scalability", "--dry-run", "--last-start", "25:00"])
+    utc = paper.last_start_time("2026-12-24T21:30+00:00")  # an offset: local time, comparable with now()
+    assert utc.tzinfo is None and utc == datetime(2026, 12, 24, 21, 30, tzinfo=timezone.utc).astimezone().replace(
+        tzinfo=None
+    )

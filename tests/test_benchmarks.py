@@ -517,3 +517,53 @@ def test_paper_sweeps_run_one_command_a_run_and_start_none_after_last_start(tmp_
     assert utc.tzinfo is None and utc == datetime(2026, 12, 24, 21, 30, tzinfo=timezone.utc).astimezone().replace(
         tzinfo=None
     )
+
+
+def test_design_share_counts_the_steps_within_each_radius_of_the_best_design(tmp_path, capsys):
+    import gzip
+
+    from benchmarks.design_share import main, step_shares
+
+    best = {"pole_length": 1.0, "cart_mass": 1.0}
+    ranges = {"pole_length": 2.0, "cart_mass": 1.0}
+    trials = [
+        {"design": dict(best), "steps": 10},
+        {"design": {"pole_length": 1.1, "cart_mass": 1.0}, "steps": 30},  # gap 0.05 of the pole's range
+        {"design": {"pole_length": 1.1, "cart_mass": 1.2}, "steps": 60},  # gap 0.2 of the mass's range
+    ]
+    assert step_shares(trials, best, ranges, [0.0, 0.05, 0.1, 0.25]) == pytest.approx([0.1, 0.4, 0.4, 1.0])
+    run = {
+        "env": "cartpole",
+        "scheduler": "ecode",
+        "seed": 3,
+        "best_design": {"pole_length": 1.0},
+        "final_return_mean": 7.0,
+    }
+    (tmp_path / "runs.jsonl").write_text(json.dumps(run) + "\n")
+    with gzip.open(tmp_path / "trials.jsonl.gz", "wt") as out:
+        for i, steps in enumerate([25, 75]):
+            design = {"pole_length": 1.0 + i}
+            out.write(
+                json.dumps({"run": ["cartpole", "ecode", 3, "", 100], "trial_id": i, "design": design, "steps": steps})
+                + "\n"
+            )
+    main(
+        [
+            "--table",
+            str(tmp_path),
+            "--envs",
+            "cartpole",
+            "--schedulers",
+            "ecode",
+            "--radii",
+            "0",
+            "1",
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
+    (row,) = json.loads((tmp_path / "out.json").read_text())["rows"]
+    assert (row["seed"], row["env_steps"], row["shares"]) == (3, 100, [0.25, 1.0])
+    with pytest.raises(SystemExit):
+        main(["--table", str(tmp_path), "--envs", "hopper"])
+    assert "no collected run" in capsys.readouterr().err

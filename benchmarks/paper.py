@@ -23,7 +23,7 @@ only overrides that change speed, never numbers, keep the runs comparable);
 ``--envs`` and ``--schedulers`` run just those envs' or methods' runs, so that
 two commands can share a table's runs between them, each on its own cores.
 Each run is its own ``ecode.train`` command, so that a run that fails stops
-only itself and ``--last-start`` (a time of day, or a date and time) can
+only itself and ``--last-start`` (a time of day, its next occurrence, or a date and time) can
 stop the sweeps between runs: no run starts after it, and the runs started
 before it run to their end (a machine lent until a set time ends its
 sweeps with whole runs).
@@ -39,7 +39,7 @@ import re
 import shlex
 import subprocess
 import sys
-from datetime import date, datetime, time
+from datetime import datetime, time, timedelta
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -204,17 +204,23 @@ def single_runs(sweep: str) -> list[str]:
     return [shlex.join([*args[:at], f"seed={seed}", *args[at + 1 :]]) for seed in sweep_seeds(args[at][5:])]
 
 
-def last_start_time(value: str) -> datetime:
-    """``--last-start``'s time: ``HH:MM`` (today, on this machine's clock) or an ISO date and time; one with a
-    UTC offset becomes this machine's local time, as :func:`run_sweeps` compares it with ``datetime.now()``.
+def last_start_time(value: str, now: datetime | None = None) -> datetime:
+    """``--last-start``'s time: ``HH:MM`` (the next time this machine's clock reads it: today, or tomorrow once
+    today's has passed, so that a session running past midnight can name a time after it) or an ISO date and
+    time; one with a UTC offset becomes this machine's local time, as :func:`run_sweeps` compares it with
+    ``datetime.now()``.
 
     Examples:
         >>> last_start_time("2026-12-24T21:30")
         datetime.datetime(2026, 12, 24, 21, 30)
+        >>> last_start_time("00:30", now=datetime(2026, 12, 24, 23, 40))
+        datetime.datetime(2026, 12, 25, 0, 30)
     """
+    now = datetime.now() if now is None else now
     try:
         if re.fullmatch(r"\d{1,2}:\d{2}", value):
-            return datetime.combine(date.today(), time.fromisoformat(value.zfill(5)))
+            moment = datetime.combine(now.date(), time.fromisoformat(value.zfill(5)))
+            return moment if moment >= now else moment + timedelta(days=1)
         moment = datetime.fromisoformat(value)
         return moment if moment.tzinfo is None else moment.astimezone().replace(tzinfo=None)
     except ValueError:
@@ -304,7 +310,7 @@ def main(argv=None) -> None:
         "--last-start",
         type=last_start_time,
         default=None,
-        help="start no run after this time (HH:MM today, or 2026-12-24T21:30); runs already started finish",
+        help="start no run after this time (HH:MM, next occurrence, or 2026-12-24T21:30); started runs finish",
     )
     args = parser.parse_args(argv)
     if args.report_only:

@@ -513,6 +513,9 @@ def test_paper_sweeps_run_one_command_a_run_and_start_none_after_last_start(tmp_
     assert steps == []  # past the last start: no run, and no page to remake
     with pytest.raises(SystemExit):
         paper.main(["scalability", "--dry-run", "--last-start", "25:00"])
+    evening = datetime(2026, 12, 24, 23, 40)  # HH:MM is its next occurrence: tomorrow once today's has passed
+    assert paper.last_start_time("23:50", now=evening) == datetime(2026, 12, 24, 23, 50)
+    assert paper.last_start_time("0:30", now=evening) == datetime(2026, 12, 25, 0, 30)
     utc = paper.last_start_time("2026-12-24T21:30+00:00")  # an offset: local time, comparable with now()
     assert utc.tzinfo is None and utc == datetime(2026, 12, 24, 21, 30, tzinfo=timezone.utc).astimezone().replace(
         tzinfo=None

@@ -16,17 +16,17 @@ its designs around the one it ends with.
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import statistics
 import sys
 from pathlib import Path
 
 from benchmarks import write_result
-from benchmarks.final_policy import load_trials
 from ecode.envs import get_design_space
+from ecode.rundata import load_data
 
 ROOT = Path(__file__).resolve().parents[1]
+GAP_TOLERANCE = 1e-12  # a gap that equals a radius up to float round-off counts as within it
 
 
 def design_gap(design: dict[str, float], best: dict[str, float], ranges: dict[str, float]) -> float:
@@ -38,29 +38,24 @@ def step_shares(trials: list[dict], best: dict[str, float], ranges: dict[str, fl
     """The share of the trials' env steps on designs within each radius of ``best``."""
     total = sum(t["steps"] for t in trials)
     gaps = [(design_gap(t["design"], best, ranges), t["steps"]) for t in trials]
-    return [sum(steps for gap, steps in gaps if gap <= radius + 1e-12) / total for radius in radii]
+    return [sum(steps for gap, steps in gaps if gap <= radius + GAP_TOLERANCE) / total for radius in radii]
 
 
 def run_rows(table: Path, envs: list[str], schedulers: list[str], radii: list[float]) -> list[dict]:
     """One row per collected run of the envs and schedulers: its seed, final return and step shares."""
-    trials = {key[:3]: rows for key, rows in load_trials(table / "trials.jsonl.gz").items()}
     rows = []
-    for line in (table / "runs.jsonl").read_text().splitlines():
-        run = json.loads(line)
-        key = (run["env"], run["scheduler"], run["seed"])
-        if run["env"] not in envs or run["scheduler"] not in schedulers or key not in trials:
+    for run, trials in load_data(table):
+        if run["env"] not in envs or run["scheduler"] not in schedulers or not trials:
             continue
-        space = get_design_space(run["env"])
-        ranges = {p.name: p.high - p.low for p in space}
-        shares = step_shares(trials[key], run["best_design"], ranges, radii)
+        ranges = {p.name: p.high - p.low for p in get_design_space(run["env"])}
         rows.append(
             {
-                "env": key[0],
-                "scheduler": key[1],
-                "seed": key[2],
+                "env": run["env"],
+                "scheduler": run["scheduler"],
+                "seed": run["seed"],
                 "final_return": run["final_return_mean"],
-                "env_steps": sum(t["steps"] for t in trials[key]),
-                "shares": shares,
+                "env_steps": sum(t["steps"] for t in trials),
+                "shares": step_shares(trials, run["best_design"], ranges, radii),
             }
         )
     return sorted(rows, key=lambda r: (r["env"], schedulers.index(r["scheduler"]), r["seed"]))

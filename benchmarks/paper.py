@@ -23,10 +23,10 @@ only overrides that change speed, never numbers, keep the runs comparable);
 ``--envs`` and ``--schedulers`` run just those envs' or methods' runs, so that
 two commands can share a table's runs between them, each on its own cores.
 Each run is its own ``ecode.train`` command, so that a run that fails stops
-only itself and ``--last-start`` (a time of day, its next occurrence, or a date and time) can
-stop the sweeps between runs: no run starts after it, and the runs started
-before it run to their end (a machine lent until a set time ends its
-sweeps with whole runs).
+only itself and ``--last-start`` (a time of day, its next occurrence, or a
+date and time) can stop the sweeps between runs: no run starts after it, and
+the runs started before it run to their end (a machine lent until a set time
+ends its sweeps with whole runs).
 ``table2`` also rewrites the README's headline table from its data.
 """
 

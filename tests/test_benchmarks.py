@@ -539,6 +539,8 @@ def test_design_share_counts_the_steps_within_each_radius_of_the_best_design(tmp
         "env": "cartpole",
         "scheduler": "ecode",
         "seed": 3,
+        "settings": "",
+        "budget_steps": 100,  # with env, scheduler, seed and settings: the run id its trials carry
         "best_design": {"pole_length": 1.0},
         "final_return_mean": 7.0,
     }

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from benchmarks import write_result
 from ecode.envs import get_design_space
-from ecode.rundata import load_data
+from ecode.rundata import holds_data, load_data
 
 ROOT = Path(__file__).resolve().parents[1]
 GAP_TOLERANCE = 1e-12  # a gap that equals a radius up to float round-off counts as within it
@@ -119,6 +119,8 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if any(not 0 <= r <= 1 for r in args.radii):
         parser.error(f"--radii {args.radii}: each must be in [0, 1], a fraction of a parameter's range")
+    if not holds_data(args.table):
+        parser.error(f"--table {args.table}: no collected run data there (it needs runs.jsonl)")
     rows = run_rows(Path(args.table), args.envs, args.schedulers, args.radii)
     if not rows:
         parser.error(f"--table {args.table}: no collected run of envs {args.envs} and schedulers {args.schedulers}")

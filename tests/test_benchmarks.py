@@ -572,3 +572,6 @@ def test_design_share_counts_the_steps_within_each_radius_of_the_best_design(tmp
     with pytest.raises(SystemExit):
         main(["--table", str(tmp_path), "--envs", "hopper"])
     assert "no collected run" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["--table", str(tmp_path / "missing")])
+    assert "no collected run data there" in capsys.readouterr().err

@@ -145,6 +145,20 @@ def commands_of(rows: list[dict], command: str) -> list[str]:
     return list(dict.fromkeys(r.get("command", command) for r in rows))
 
 
+def legend_of(methods: set[str]) -> list[str]:
+    """What the report's row names mean, for the names it has: ``defaults``, and ``A + k=v`` (a field changed
+    over the setting labelled ``A`` while that setting was the env's defaults, so ``--settings '{"k": v}'``)."""
+    lines = []
+    if "defaults" in methods:
+        lines.append("`defaults` are the env's defaults (what `python -m ecode.train env=<env>` runs).")
+    if any(" + " in m for m in methods):
+        lines.append(
+            "A row `A + k=v` changes field `k` over setting `A`, run as `--settings '{\"k\": v}'` while `A` was "
+            "the env's defaults."
+        )
+    return [" ".join(lines), ""] if lines else []
+
+
 def to_markdown(table: list[dict], steps: int, episodes: int, commands: list[str]) -> str:
     lines = [
         "# Learning per env step: ecode PPO against SB3 PPO on fixed designs",
@@ -158,6 +172,7 @@ def to_markdown(table: list[dict], steps: int, episodes: int, commands: list[str
         "",
         *(f"- `{command}`" for command in commands),
         "",
+        *legend_of({t["method"] for t in table}),
         f"Machine: {platform.machine()}, {platform.processor() or 'unknown CPU'}, torch {torch.__version__}.",
         "",
         "| env | method | seeds | return per seed | mean ± s.e. | vs SB3 | steps/s |",

@@ -165,6 +165,16 @@ def test_sample_efficiency_report_names_the_command_of_every_row(tmp_path):
     assert re.findall(r"^- `(.*)`$", text, re.M) == ["cmd A", "cmd B", "cmd C"]
     assert "| hopper | defaults | 2 | 1.0, 2.0 | 1.5 ± 0.5 |" in text
     assert "| hopper | x=1 | 1 | 1.0 | 1.0 | –" in text  # one seed has no standard error
+    assert "`defaults` are the env's defaults" in text
+    assert "A row `A + k=v`" not in text  # no such row, so no such line
+
+
+def test_sample_efficiency_legend_names_only_the_rows_it_has():
+    from benchmarks.sample_efficiency import legend_of
+
+    assert legend_of({"sb3", "x=1"}) == []
+    (line, blank) = legend_of({"defaults", "tanh_normal + num_envs=16"})
+    assert line.startswith("`defaults` are the env's defaults") and "`A + k=v`" in line and blank == ""
 
 
 def test_final_policy_finds_the_best_and_the_last_trial_of_each_shared_run(tmp_path):
